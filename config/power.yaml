@@ -7,5 +7,8 @@ power:
     anneal_beta: true           # beta from eq 40 over the j best rewards
     n_best: 8
     n_initial: 0
+    batch_size: 1               # rollouts per update: 1 for PoWER (Algorithm 4); PI2/eRWR/VPG/eNAC weigh a batch
+    n_reuse: 0                  # PI2 only: best earlier rollouts that join each batch
+    beta_growth: 1.0            # beta *= this after every update (not with anneal_beta, which sets it from eq 40)
     state_file: ""              # set by bringup to <run_dir>/power_state.npz
     seed: 0

@@ -4,10 +4,13 @@
     python scripts/run_experiment.py --config config/experiments/table2_case_a.yaml
     python scripts/run_experiment.py --config ... --out runs/experiments/a --trials 2 --jobs 2
     python scripts/run_experiment.py --config ... --rollouts 5          # a shorter try-out
+    python scripts/run_experiment.py --config a.yaml --config b.yaml    # one pool of trials for both
 
 Each trial is a fresh node graph (``scripts/bringup.py`` in its own process group, with its own
 ``ROS_DOMAIN_ID``) learning from the same demonstration with its own seed; up to ``--jobs`` run
-at once (default 2, at most the number of cores). The results directory holds
+at once (default 2, at most the number of cores). Several ``--config`` share one queue, so no core
+idles while the last trial of one experiment finishes (Table 2: case A then case B, one pool);
+each still writes its own results directory. A results directory holds
 ``experiment.json`` (the configuration, the demonstration bag, each trial's status and wall time)
 and one run directory ``trial_<seed>/`` per trial (``trial.json``, ``rollouts.jsonl``,
 ``summary.json``, ``bringup.log``).
@@ -156,6 +159,7 @@ class Trial:
     run_dir: Path
     domain_id: int
     resume: bool
+    experiment_index: int = 0
     process: subprocess.Popen | None = None
     token: str = field(default_factory=lambda: uuid.uuid4().hex)
     started: float = 0.0
@@ -272,84 +276,109 @@ def record_demo(bag_dir: Path, domain_id: int) -> Path:
 
 
 class Runner:
-    """Runs the pending trials, ``jobs`` at a time, and shows the progress."""
+    """Runs the pending trials of one or more experiments from one queue, ``jobs`` at a time, and
+    shows the progress. Each experiment comes with its demonstration bag."""
 
-    def __init__(self, experiment: Experiment, demo_bag: Path, jobs: int, domain_base: int, retries: int,
+    def __init__(self, experiments: list[tuple[Experiment, Path]], jobs: int, domain_base: int, retries: int,
                  interval: float):
-        self.experiment, self.config, self.demo_bag = experiment, experiment.config, demo_bag
+        self.experiments = experiments
         self.jobs, self.retries, self.interval = jobs, retries, interval
         self.domain_base = domain_base
         self.running: dict[int, Trial] = {}  # slot -> trial
         self.tty = sys.stderr.isatty()
         self.started = time.monotonic()
         self.rollouts_seen = 0
-        self.failures: list[int] = []
+        self.failures: list[tuple[str, int]] = []
+        self.finished_at: dict[str, float] = {}
 
-    def pending(self) -> list[int]:
-        return [s for s in self.config.seeds if not (self.experiment.trial_dir(s) / "summary.json").exists()]
+    @staticmethod
+    def pending(experiment: Experiment) -> list[int]:
+        return [s for s in experiment.config.seeds if not (experiment.trial_dir(s) / "summary.json").exists()]
 
-    def _finished_lengths(self) -> list[int]:
+    @staticmethod
+    def _finished_lengths(experiment: Experiment) -> list[int]:
         lengths = []
-        for seed in self.config.seeds:
-            summary = self.experiment.trial_dir(seed) / "summary.json"
+        for seed in experiment.config.seeds:
+            summary = experiment.trial_dir(seed) / "summary.json"
             if summary.exists():
                 lengths.append(json.loads(summary.read_text())["rollouts"])
         return lengths
 
     def run(self) -> int:
-        queue = self.pending()
-        done_before = len(self.config.seeds) - len(queue)
-        print(f"[experiment] {self.config.name}: {len(self.config.seeds)} trials ({done_before} already done), "
-              f"{self.config.rollouts} rollouts max, reward {self.config.reward}, {self.jobs} at a time; "
-              f"results in {self.experiment.out}", file=sys.stderr, flush=True)
+        queue = []  # (index of the experiment, seed), experiment after experiment
+        for index, (experiment, _) in enumerate(self.experiments):
+            config, pending = experiment.config, self.pending(experiment)
+            queue += [(index, seed) for seed in pending]
+            print(f"[experiment] {config.name}: {len(config.seeds)} trials ({len(config.seeds) - len(pending)} "
+                  f"already done), {config.rollouts} rollouts max, reward {config.reward}, {self.jobs} at a time; "
+                  f"results in {experiment.out}", file=sys.stderr, flush=True)
         attempts = dict.fromkeys(queue, 0)
         last_line = 0.0
         while queue or self.running:
             for slot in range(self.jobs):
                 if slot not in self.running and queue:
-                    seed = queue.pop(0)
-                    self._start(slot, seed)
-                    attempts[seed] += 1
+                    job = queue.pop(0)
+                    self._start(slot, *job)
+                    attempts[job] += 1
             time.sleep(0.5)
             for slot, trial in list(self.running.items()):
                 trial.tail.poll()
                 if trial.process.poll() is not None:
                     del self.running[slot]
-                    if not self._finish(trial) and attempts[trial.seed] <= self.retries:
-                        print(f"[experiment] seed {trial.seed}: resuming it (attempt {attempts[trial.seed] + 1})",
-                              file=sys.stderr, flush=True)
-                        queue.insert(0, trial.seed)
+                    job = (trial.experiment_index, trial.seed)
+                    if not self._finish(trial) and attempts[job] <= self.retries:
+                        print(f"[experiment] {self._name(trial)} seed {trial.seed}: resuming it "
+                              f"(attempt {attempts[job] + 1})", file=sys.stderr, flush=True)
+                        queue.insert(0, job)
                     elif not (trial.run_dir / "summary.json").exists():
-                        self.failures.append(trial.seed)
+                        self.failures.append((self._name(trial), trial.seed))
+                    self._book_finished_experiments(queue)
             if time.monotonic() - last_line >= (1.0 if self.tty else self.interval):
                 self._progress()
                 last_line = time.monotonic()
-        wall = time.monotonic() - self.started
+        self._book_finished_experiments(queue)
         if self.tty:
             sys.stderr.write("\n")
-        print(f"[experiment] {self.config.name}: finished in {fmt_duration(wall)} wall; "
-              f"{len(self.config.seeds) - len(self.pending())}/{len(self.config.seeds)} trials have a summary"
-              + (f"; failed to finish: seeds {self.failures}" if self.failures else ""), file=sys.stderr, flush=True)
+        for experiment, _ in self.experiments:
+            config = experiment.config
+            print(f"[experiment] {config.name}: finished {fmt_duration(self.finished_at.get(config.name))} after the "
+                  f"start; {len(config.seeds) - len(self.pending(experiment))}/{len(config.seeds)} trials have a "
+                  f"summary", file=sys.stderr, flush=True)
+        wall = time.monotonic() - self.started
+        print(f"[experiment] all done in {fmt_duration(wall)} wall"
+              + (f"; failed to finish: {self.failures}" if self.failures else ""), file=sys.stderr, flush=True)
         return 1 if self.failures else 0
 
-    def _start(self, slot: int, seed: int) -> None:
-        run_dir = self.experiment.trial_dir(seed)
+    def _name(self, trial: Trial) -> str:
+        return self.experiments[trial.experiment_index][0].config.name
+
+    def _book_finished_experiments(self, queue) -> None:
+        """Note when each experiment's last trial ended (its wall time from the runner's start)."""
+        for index, (experiment, _) in enumerate(self.experiments):
+            name = experiment.config.name
+            busy = any(j[0] == index for j in queue) or any(t.experiment_index == index for t in self.running.values())
+            if name not in self.finished_at and not busy:
+                self.finished_at[name] = time.monotonic() - self.started
+
+    def _start(self, slot: int, index: int, seed: int) -> None:
+        experiment, demo_bag = self.experiments[index]
+        run_dir = experiment.trial_dir(seed)
         domain = free_domain(self.domain_base, exclude={t.domain_id for t in self.running.values()})
-        trial = Trial(seed, run_dir, domain, resume=(run_dir / "trial.json").exists())
+        trial = Trial(seed, run_dir, domain, resume=(run_dir / "trial.json").exists(), experiment_index=index)
         self.running[slot] = trial  # before starting it: a ctrl+C in between still stops it
-        trial.start(self.config, self.demo_bag)
-        entry = self.experiment.meta["trials"].get(str(seed), {})
-        self.experiment.record(seed, status="running", domain_id=trial.domain_id,
-                               attempts=entry.get("attempts", 0) + 1)
+        trial.start(experiment.config, demo_bag)
+        entry = experiment.meta["trials"].get(str(seed), {})
+        experiment.record(seed, status="running", domain_id=trial.domain_id, attempts=entry.get("attempts", 0) + 1)
 
     def _finish(self, trial: Trial) -> bool:
         """Book a trial whose process ended; True if it has its summary."""
+        experiment = self.experiments[trial.experiment_index][0]
         code = trial.process.returncode
         leftovers = kill_marked(trial.token)
         elapsed = time.monotonic() - trial.started
         self.rollouts_seen += trial.tail.new_rollouts
         summary_file = trial.run_dir / "summary.json"
-        entry = self.experiment.meta["trials"].get(str(trial.seed), {})
+        entry = experiment.meta["trials"].get(str(trial.seed), {})
         wall = entry.get("wall_time", 0.0) + elapsed
         if summary_file.exists():
             summary = json.loads(summary_file.read_text())
@@ -359,11 +388,12 @@ class Runner:
         else:
             status = "timeout" if code in (124, 137) else "error"
             outcome, text = None, f"stopped without a summary ({status}, exit code {code}); see {trial.run_dir}/bringup.log"
-        self.experiment.record(trial.seed, status=status, exit_code=code, outcome=outcome, wall_time=round(wall, 1))
+        experiment.record(trial.seed, status=status, exit_code=code, outcome=outcome, wall_time=round(wall, 1))
         if leftovers:
             text += f"; killed {len(leftovers)} leftover process(es)"
         self._clear_line()
-        print(f"[experiment] seed {trial.seed}: {text} [{fmt_duration(elapsed)}]", file=sys.stderr, flush=True)
+        print(f"[experiment] {self._name(trial)} seed {trial.seed}: {text} [{fmt_duration(elapsed)}]",
+              file=sys.stderr, flush=True)
         return summary_file.exists()
 
     def _clear_line(self) -> None:
@@ -371,19 +401,25 @@ class Runner:
             sys.stderr.write("\r\033[K")
 
     def _progress(self) -> None:
-        seeds = self.config.seeds
-        done = len(seeds) - len(self.pending())
         elapsed = time.monotonic() - self.started
         seen = self.rollouts_seen + sum(t.tail.new_rollouts for t in self.running.values())
-        finished = self._finished_lengths()
-        expected = sum(finished) / len(finished) if finished else self.config.rollouts
-        completed = {t.seed: (t.tail.last_rollout + 1 if t.tail.last_rollout is not None else 0)
+        completed = {(t.experiment_index, t.seed): (t.tail.last_rollout + 1 if t.tail.last_rollout is not None else 0)
                      for t in self.running.values()}
-        remaining = sum(max(expected - completed.get(s, 0), 1.0) for s in self.pending())
+        total = done = 0
+        remaining = 0.0
+        for index, (experiment, _) in enumerate(self.experiments):
+            pending = self.pending(experiment)
+            total += len(experiment.config.seeds)
+            done += len(experiment.config.seeds) - len(pending)
+            finished = self._finished_lengths(experiment)
+            expected = sum(finished) / len(finished) if finished else experiment.config.rollouts
+            remaining += sum(max(expected - completed.get((index, s), 0), 1.0) for s in pending)
         eta = remaining * elapsed / seen if seen else None
-        running = ", ".join(f"seed {s} at rollout {n + 1}/{self.config.rollouts}"
-                            for s, n in completed.items()) or "-"
-        line = (f"[experiment] {done}/{len(seeds)} trials done | running {running} | {seen} rollouts in "
+        several = len(self.experiments) > 1
+        running = ", ".join(f"{self.experiments[i][0].config.name + ' ' if several else ''}seed {s} at rollout "
+                            f"{n + 1}/{self.experiments[i][0].config.rollouts}"
+                            for (i, s), n in completed.items()) or "-"
+        line = (f"[experiment] {done}/{total} trials done | running {running} | {seen} rollouts in "
                 f"{fmt_duration(elapsed)} | ETA {fmt_duration(eta)}")
         if self.tty:
             sys.stderr.write("\r\033[K" + line[: os.get_terminal_size(sys.stderr.fileno()).columns - 1])
@@ -405,16 +441,19 @@ class Runner:
         for trial in self.running.values():
             trial.kill()
             elapsed = time.monotonic() - trial.started
-            entry = self.experiment.meta["trials"].get(str(trial.seed), {})
-            self.experiment.record(trial.seed, status="interrupted",
-                                   wall_time=round(entry.get("wall_time", 0.0) + elapsed, 1))
+            experiment = self.experiments[trial.experiment_index][0]
+            entry = experiment.meta["trials"].get(str(trial.seed), {})
+            experiment.record(trial.seed, status="interrupted",
+                              wall_time=round(entry.get("wall_time", 0.0) + elapsed, 1))
         self.running.clear()
 
 
 def parse_args(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--config", type=Path, required=True, help="config/experiments/<name>.yaml")
-    p.add_argument("--out", type=Path, help="results directory (default runs/experiments/<name>)")
+    p.add_argument("--config", type=Path, required=True, action="append",
+                   help="config/experiments/<name>.yaml; repeat it to run several experiments from one queue")
+    p.add_argument("--out", type=Path, help="results directory (default runs/experiments/<name>); with several --config, the directory "
+                        "that holds theirs (<out>/<name>)")
     p.add_argument("--trials", type=int, help="run only the first N trials of the configuration")
     p.add_argument("--rollouts", type=int, help="override the rollout limit (recorded in experiment.json)")
     cores = os.cpu_count() or 1
@@ -434,40 +473,52 @@ def parse_args(argv=None):
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
-        config = load_config(args.config)
-        if args.trials is not None:
-            config = config.with_trials(args.trials)
-        if args.rollouts is not None:
-            config = config.with_rollouts(args.rollouts)
-        out = (args.out or REPO / "runs" / "experiments" / config.name).resolve()
-        experiment = Experiment(out, config)
+        experiments = []
+        for path in args.config:
+            config = load_config(path)
+            if args.trials is not None:
+                config = config.with_trials(args.trials)
+            if args.rollouts is not None:
+                config = config.with_rollouts(args.rollouts)
+            if args.out is None:
+                out = REPO / "runs" / "experiments" / config.name
+            else:  # one config: its results directory; several: their parent
+                out = args.out if len(args.config) == 1 else args.out / config.name
+            out = out.resolve()
+            experiments.append(Experiment(out, config))
     except ConfigError as err:
         print(f"run_experiment: {err}", file=sys.stderr)
         return 2
     domain_base = args.domain_base if args.domain_base is not None else (os.getpid() * 7) % 50
     runner = None
     previous = {sig: signal.signal(sig, _raise_stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
-    session = {"started": now_iso(), "jobs": args.jobs, "seeds": list(config.seeds), "git": git_state()}
+    shared_with = [e.config.name for e in experiments]
+    sessions = [{"started": now_iso(), "jobs": args.jobs, "seeds": list(e.config.seeds), "git": git_state(),
+                 "pool": shared_with} for e in experiments]
     started = time.monotonic()
+    status = "error"
     try:
-        demo_bag = experiment.demo_bag(free_domain(domain_base))
-        runner = Runner(experiment, demo_bag, args.jobs, domain_base, args.retries, args.interval)
+        with_demos = [(e, e.demo_bag(free_domain(domain_base))) for e in experiments]
+        runner = Runner(with_demos, args.jobs, domain_base, args.retries, args.interval)
         code = runner.run()
-        session["status"] = "finished"
+        status = "finished"
     except (KeyboardInterrupt, Stop):
         if runner is not None:
             runner.stop()
-        session["status"] = "interrupted"
-        code = 130
+        status, code = "interrupted", 130
     except ConfigError as err:
         print(f"run_experiment: {err}", file=sys.stderr)
-        session["status"], code = "error", 2
+        status, code = "error", 2
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-        session["wall_time"] = round(time.monotonic() - started, 1)
-        experiment.meta["sessions"].append(session)
-        experiment.save()
+        for experiment, session in zip(experiments, sessions):
+            session["status"] = status
+            session["wall_time"] = round(time.monotonic() - started, 1)
+            if runner is not None and experiment.config.name in runner.finished_at:
+                session["finished_after"] = round(runner.finished_at[experiment.config.name], 1)
+            experiment.meta["sessions"].append(session)
+            experiment.save()
     return code
 
 

@@ -105,7 +105,8 @@ def test_the_shipped_configurations_load_and_differ_from_case_a_only_where_they_
     assert set(a.seeds).isdisjoint(b.seeds)
     expected = {"ablation_uncorrelated_noise": {"logic.noise": "diagonal", "power.noise": "diagonal"},
                 "ablation_no_beta_annealing": {"power.anneal_beta": False},
-                "ablation_pi2": {"power.algorithm": "pi2"},
+                "ablation_pi2": {"power.algorithm": "pi2", "power.anneal_beta": False, "power.batch_size": 10,
+                                 "power.n_reuse": 5, "power.beta_growth": 1.1},
                 "ablation_ground_truth_reward": {"logic.success_judge": "ground_truth"}}
     for name, changed in expected.items():
         c = configs[name]
@@ -380,3 +381,25 @@ def test_runner_runs_a_trial_skips_it_when_done_and_resumes_an_unfinished_one(tm
 
     changed = run("--rollouts", "3")
     assert changed.returncode == 2 and "different settings (rollouts)" in changed.stderr
+
+
+def test_runner_runs_several_experiments_from_one_queue(tmp_path, swing_bag):
+    configs = []
+    for name, seed in (("first", 5), ("second", 6)):
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(yaml.safe_dump({
+            "name": name, "trials": 1, "first_seed": seed, "rollouts": 1, "reward": "ground_truth",
+            "demo": str(swing_bag), "set": {"logic.success_judge": "ground_truth", "logic.hold_time": 0.3}}))
+        configs += ["--config", str(path)]
+    done = subprocess.run([sys.executable, str(REPO / "scripts" / "run_experiment.py"), *configs, "--jobs", "1",
+                           "--out", str(tmp_path / "results")], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    for name, seed in (("first", 5), ("second", 6)):
+        out = tmp_path / "results" / name
+        assert json.loads((out / f"trial_{seed}" / "summary.json").read_text())["rollouts"] == 1
+        session = json.loads((out / "experiment.json").read_text())["sessions"][-1]
+        assert session["pool"] == ["first", "second"] and session["status"] == "finished"
+        assert 0 < session["finished_after"] <= session["wall_time"]
+    first, second = (json.loads((tmp_path / "results" / n / "experiment.json").read_text())["sessions"][-1]
+                     for n in ("first", "second"))
+    assert first["finished_after"] < second["finished_after"]  # one slot: the queue ran them in turn

@@ -12,6 +12,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
 from rosbags.typesys import Stores, get_typestore
+from std_srvs.srv import SetBool
 
 from bic_ros.demo_bag import POSE_TOPIC, POSE_TYPE, DemoBagWriter
 from bic_ros.kuka_fri_sim import BallInCupSim
@@ -141,6 +142,29 @@ def test_killing_vision_then_power_mid_trial_loses_and_repeats_nothing(ros_conte
     counted = [r["rollout_id"] for r in rollouts if not r["discarded"]]
     assert [u["rollout_id"] for u in updates] == counted and summary["rollouts"] == len(counted) == 4
     assert all(u["status"] == "ok" for u in updates)
+
+
+def test_rollout_cut_by_the_fri_link_is_repeated_not_scored(ros_context, executor, make_node, tmp_path, demo_bag):
+    """FRI leaving command mode without a KRC safety stop is the link's fault, not the policy's:
+    the same rollout (same noise) runs again instead of being recorded as aborted with reward 0."""
+    nodes = build_graph(ros_context, executor, tmp_path, demo_bag, max_rollouts=2)
+    logic = nodes["logic"]
+    operator = make_node("operator").create_client(SetBool, "/fri/command_mode")
+    cut = []
+
+    def spin_once(timeout):
+        executor.spin_once(timeout_sec=timeout)
+        if not cut and logic.streamer.streaming and logic.streamer.samples_sent() > 20:
+            cut.append(operator.call_async(SetBool.Request(data=False)))  # monitor mode mid-rollout
+
+    summary = logic.run(spin_once)
+    assert cut and cut[0].done() and cut[0].result().success
+    rollouts, updates = read_run(tmp_path)
+    assert [r["rollout_id"] for r in rollouts] == [0, 1] and [u["rollout_id"] for u in updates] == [0, 1]
+    assert [r["attempts"] for r in rollouts] == [2, 1]
+    assert all(r["aborted"] is None for r in rollouts) and summary["rollouts"] == 2
+    # the repeated attempt ran the whole trajectory: as long a measured path as the uncut rollout
+    assert len(rollouts[0]["measured_yz"]) == len(rollouts[1]["measured_yz"])
 
 
 def test_logic_refuses_to_start_with_bad_parameters(ros_context, tmp_path, demo_bag):

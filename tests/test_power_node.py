@@ -7,7 +7,7 @@ from rclpy.parameter import Parameter
 
 from bic_ros.nodes.power_client import PowerClient, PowerError
 from bic_ros.nodes.power_node import PowerNode
-from bic_ros.power import ExplorationNoise, PoWER
+from bic_ros.power import PI2, ExplorationNoise, PoWER
 
 K, GAMMA = 6, [0.5, 0.2]
 
@@ -86,3 +86,47 @@ def test_a_restarted_node_resumes_from_its_state_file(ros_context, executor, cli
         uninterrupted.tell((uninterrupted.theta + noises[i])[None], np.array([0.3 + 0.1 * i]))
         expected.append(uninterrupted.theta)
     np.testing.assert_array_equal(resumed, expected[2:])
+
+
+def test_pi2_collects_a_batch_then_updates_like_the_library(ros_context, executor, client, tmp_path):
+    """θ stays put until batch_size rollouts arrived; then one PI² step over the batch and the
+    reused best earlier rollouts, as the library computes it. The queued batch survives a restart."""
+    state = tmp_path / "power_state.npz"
+    settings = dict(algorithm="pi2", batch_size=3, n_reuse=2, beta_growth=1.1, state_file=str(state))
+    node = make_power(ros_context, executor, **settings)
+    theta0 = np.linspace(-1, 1, 2 * K)
+    client.init(K, GAMMA, theta0, client.spin_once)
+    reference = PI2(theta0, ExplorationNoise.correlated(K, GAMMA), batch_size=3, n_reuse=2, beta_growth=1.1)
+    rng = np.random.default_rng(5)
+    rewards = [0.1, 0.7, 0.3, 0.9, 0.2, 0.4]
+    for rollout_id, reward in enumerate(rewards):
+        if rollout_id == 4:  # killed with one rollout of the second batch queued
+            executor.remove_node(node)
+            node.destroy_node()
+            node = make_power(ros_context, executor, **settings)
+            assert client.init(K, GAMMA, theta0, client.spin_once)["status_name"] == "resumed"
+        noise = rng.normal(size=2 * K)
+        batch_theta = reference.theta
+        if rollout_id % 3 == 0:
+            params = []
+        params.append(batch_theta + noise)
+        result = client.update(rollout_id, reward, noise, client.spin_once)
+        if len(params) == 3:
+            reference.tell(np.array(params), np.array(rewards[rollout_id - 2: rollout_id + 1]))
+        else:
+            np.testing.assert_array_equal(result["theta"], batch_theta)  # no update inside a batch
+        np.testing.assert_allclose(result["theta"], reference.theta, rtol=0, atol=1e-12)
+        assert result["n_updates"][0] == (rollout_id + 1) // 3 and result["n_rollouts"][0] == rollout_id + 1
+        assert result["beta"][0] == pytest.approx(reference.beta)
+    assert reference.n_updates == 2 and not np.allclose(reference.theta, theta0)
+
+
+@pytest.mark.parametrize("params, problem", [
+    (dict(algorithm="power", batch_size=4), "batch_size must be 1"),
+    (dict(algorithm="power", n_reuse=2), "n_reuse is a PI2 setting"),
+    (dict(algorithm="pi2", batch_size=0), "batch_size must be >= 1"),
+    (dict(algorithm="pi2", beta_growth=0.0), "beta_growth > 0"),
+])
+def test_bad_batch_parameters_are_refused(ros_context, params, problem):
+    with pytest.raises(ValueError, match=problem):
+        PowerNode(context=ros_context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])

@@ -1,12 +1,15 @@
-# Case A with PI2 (Algorithm 5) in the PoWER node. Caveat, from the node as it is: it calls
-# optimizer.tell() with ONE rollout per update and builds PI2 without a basis and without reuse
-# (n_reuse = 0), so the episodic PI2 step is a softmax over a single rollout: probability 1, and
-# theta <- theta + eps after every rollout whatever its reward (a random walk of the policy); beta
-# stays 1, and logic.initial_rollouts has no effect on PI2. This ablation therefore measures
-# unguided exploration, not PI2 proper (see the report).
+# Case A with PI2 (Algorithm 5, episodic: one terminal reward per rollout, no time basis) in the
+# PoWER node, with the settings the via-point benchmark uses for PI2 (src/bic_ros/power/via_point.py):
+# batches of 10 rollouts around one theta, the 5 best earlier rollouts reused in every update,
+# beta *= 1.1 per update (Sigma = gamma R^-1 / beta shrinks, as beta annealing does for PoWER).
+# logic.initial_rollouts has no effect on PI2 (it is PoWER's n_initial). Same seeds as case A.
 extends: table2_case_a.yaml
 name: ablation_pi2
 baseline: table2_case_a
-description: case A with power.algorithm=pi2; one rollout per update makes the node's PI2 step theta += eps whatever the reward
+description: case A with power.algorithm=pi2 (batches of 10, 5 reused, beta x1.1 per update)
 set:
   power.algorithm: pi2
+  power.anneal_beta: false
+  power.batch_size: 10
+  power.n_reuse: 5
+  power.beta_growth: 1.1

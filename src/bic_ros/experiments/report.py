@@ -312,16 +312,41 @@ def _code(session: dict) -> str:
     return f"{git['commit'][:8]}" + (f" + {len(modified)} modified files" if modified else "")
 
 
+def _pool(session: dict) -> tuple[str, ...]:
+    """The experiments a runner session ran from one queue (more than one: they shared the cores)."""
+    return tuple(session.get("pool", ()))
+
+
 def _wall_section(experiments) -> list[str]:
     lines = ["## Wall time", "", "| experiment | sessions | jobs | wall time | rollouts executed | rollouts per minute "
              "| code |", "|---|---|---|---|---|---|---|"]
+    pools: dict[tuple, dict] = {}
     for e in experiments:
         wall, rollouts = _wall(e)
         sessions = e.meta.get("sessions", [])
-        rate = rollouts / wall * 60 if wall > 0 else None
+        pooled = [s for s in sessions if len(_pool(s)) > 1]
+        for s in pooled:
+            pool = pools.setdefault((_pool(s), s.get("started")), {"wall": s.get("wall_time", 0.0), "rollouts": 0,
+                                                                   "complete": True})
+            pool["rollouts"] += rollouts
+            pool["complete"] &= len(sessions) == 1  # the experiment ran only in this pool
+        rate = rollouts / wall * 60 if wall > 0 and not pooled else None
         jobs = ", ".join(sorted({str(s.get("jobs", "?")) for s in sessions})) or "–"
         code = "; ".join(sorted({_code(s) for s in sessions})) or "–"
-        lines.append(f"| {e.name} | {len(sessions)} | {jobs} | {wall / 60:.1f} min | {rollouts} | {_f(rate)} | {code} |")
-    return lines + ["", "Wall time is the runner's (all trials, in parallel as run); rollouts include discarded "
-                        "ones and evaluations. Code: the commit of each session and how many tracked files differed "
-                        "from it when the session started.", ""]
+        shown = f"{wall / 60:.1f} min" if not pooled else "pool: " + ", ".join(
+            f"last trial done after {s['finished_after'] / 60:.1f} min" if "finished_after" in s else "in a pool"
+            for s in pooled)
+        lines.append(f"| {e.name} | {len(sessions)} | {jobs} | {shown} | {rollouts} | {_f(rate)} | {code} |")
+    lines += ["", "Wall time is the runner's (all trials, in parallel as run); rollouts include discarded "
+                  "ones and evaluations. Code: the commit of each session and how many tracked files differed "
+                  "from it when the session started.", ""]
+    if pools:
+        lines += ["Experiments run from one queue share the cores, so only the pool has a wall time:", "",
+                  "| pool | started | wall time | rollouts executed | rollouts per minute |", "|---|---|---|---|---|"]
+        for (names, started), pool in pools.items():
+            rollouts = pool["rollouts"] if pool["complete"] else None
+            rate = rollouts / pool["wall"] * 60 if rollouts and pool["wall"] > 0 else None
+            lines.append(f"| {' + '.join(names)} | {started} | {pool['wall'] / 60:.1f} min | "
+                         f"{rollouts if rollouts is not None else '–'} | {_f(rate)} |")
+        lines.append("")
+    return lines

@@ -56,6 +56,10 @@ class RolloutAborted(RuntimeError):
     """FRI left command mode during a rollout (safety stop or a missed cycle)."""
 
 
+class RolloutInterrupted(RuntimeError):
+    """The rollout did not run as commanded for a reason outside the policy: it is repeated."""
+
+
 class LogicNode(Node):
     """See the module docstring. ``ValueError`` from the constructor = refuse to start."""
 
@@ -166,6 +170,9 @@ class LogicNode(Node):
         hold = int(round(self.hold_time / cycle))
         positions = np.vstack([commanded.positions, np.repeat(commanded.positions[-1:], hold, axis=0)])
         quaternions = np.vstack([commanded.quaternions, np.repeat(commanded.quaternions[-1:], hold, axis=0)])
+        # The KRC stops the arm when a rollout breaks a joint limit; acknowledging the stop here
+        # (and not only after the rollout) lets a repeated attempt start after any interruption.
+        self.call("/fri/clear_safety_stop")
         self.call("/fri/move_to_start")
         self.call("/sim/reset_ball")
         use_vision = self.reward_source == "vision" or self.success_judge == "vision"
@@ -188,9 +195,11 @@ class LogicNode(Node):
             self.call("/fri/command_mode", SetBool.Request(data=False))
             self.streamer.stop()
         truth = yaml.safe_load(self.call("/sim/ground_truth").message)
-        if truth.get("safety_stop"):
-            self.call("/fri/clear_safety_stop")
         seen = yaml.safe_load(self.call("/vision/episode", SetBool.Request(data=False)).message) if use_vision else None
+        if aborted and not truth.get("safety_stop"):
+            # FRI left command mode for a reason of the link (a missed cycle on a loaded machine),
+            # not of the policy: the rollout did not happen as commanded, so it is done again.
+            raise RolloutInterrupted(f"FRI left command mode: {aborted}")
         return {"vision": seen, "ground_truth": truth, "aborted": aborted,
                 "measured": [m[1].tolist() for m in self.streamer.measured[:: max(1, int(0.02 / cycle))]]}
 
@@ -204,7 +213,7 @@ class LogicNode(Node):
             outcome = CROSSING if distance is not None else NO_CROSSING
         reward = rollout_reward(outcome, distance, self.alpha)
         if observed["aborted"] and reward is not None:
-            reward = 0.0  # a rollout the KRC stopped earns nothing, whatever the ball did
+            reward = 0.0  # a rollout the KRC stopped (safety stop) earns nothing, whatever the ball did
         if self.success_judge == "vision":
             success = seen["outcome"] == CROSSING and bool(seen["ball_in_cup"]) and not observed["aborted"]
         else:
@@ -300,12 +309,12 @@ class LogicNode(Node):
             self.noise.sample(np.random.default_rng([self.seed, rollout_id]), 1, self.beta)[0]
         self.set_state(f"rollout {rollout_id} ({phase})")
         started, sim_started = time.monotonic(), self.get_clock().now().nanoseconds * 1e-9
-        for attempt in range(5):
+        for attempt in range(1, 6):
             try:
                 observed = self.perform(self.theta + noise)
                 break
-            except (NodeUnavailable, RuntimeError) as err:  # a node restarting: redo the same rollout
-                if attempt == 4:
+            except (NodeUnavailable, RuntimeError) as err:  # a node restarting, a lost FRI link: redo it
+                if attempt == 5:
                     raise
                 self.get_logger().warning(f"rollout {rollout_id} interrupted ({err}); repeating it")
                 self.streamer.stop()
@@ -315,7 +324,7 @@ class LogicNode(Node):
                   "wall_time": time.monotonic() - started,
                   "sim_time": self.get_clock().now().nanoseconds * 1e-9 - sim_started, **evaluation_result,
                   "vision": observed["vision"], "ground_truth": observed["ground_truth"],
-                  "aborted": observed["aborted"], "measured_yz": [m[1:] for m in observed["measured"]]}
+                  "aborted": observed["aborted"], "attempts": attempt, "measured_yz": [m[1:] for m in observed["measured"]]}
         self._append(record)
         self.next_rollout = rollout_id + 1
         in_best = None

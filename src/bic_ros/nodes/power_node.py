@@ -2,8 +2,10 @@
 
 The logic node calls it only after a rollout ("the user can choose when and when not to call"
 it), so evaluation rollouts simply do not call it. The node owns the optimizer and its
-importance-sampling memory (the j best rollouts so far) and persists both after every update,
-so a restarted node continues the trial where it was.
+importance-sampling memory (the j best rollouts so far) and persists both after every rollout,
+so a restarted node continues the trial where it was. PoWER updates after every rollout
+(``batch_size`` 1); algorithms that weigh a batch of rollouts around one θ (PI², eRWR, VPG, eNAC)
+collect ``batch_size`` rollouts first, and θ is unchanged in the results until the batch is full.
 
 Protocol (named-segment ``Float64MultiArray``, see :mod:`bic_ros.nodes.messages`):
 
@@ -35,6 +37,7 @@ from std_msgs.msg import Float64MultiArray
 from bic_ros.nodes._main import run_node
 from bic_ros.nodes.messages import pack_segments, report, scalar, unpack_segments
 from bic_ros.power import ExplorationNoise, make_optimizer
+from bic_ros.power._checks import rollout_batch
 from bic_ros.power.memory import load_state, save_state
 
 OK, RESUMED, DUPLICATE, STALE, INVALID, NOT_INITIALISED = range(6)
@@ -52,15 +55,26 @@ class PowerNode(Node):
         self.noise_kind = self.declare_parameter("noise", "correlated").value
         self.beta_mode = self.declare_parameter("beta_mode", "shrink").value
         self.seed = self.declare_parameter("seed", 0).value
+        self.batch_size = self.declare_parameter("batch_size", 1).value
+        self.n_reuse = self.declare_parameter("n_reuse", 0).value
+        self.beta_growth = self.declare_parameter("beta_growth", 1.0).value
         state_file = self.declare_parameter("state_file", "").value
         self.state_file = Path(state_file).expanduser() if state_file else None
         if self.noise_kind not in ("correlated", "diagonal"):
             raise ValueError(f"parameter noise must be 'correlated' or 'diagonal', got {self.noise_kind!r}")
         if int(self.n_best) < 1 or int(self.n_initial) < 0:
             raise ValueError("parameters n_best must be >= 1 and n_initial >= 0")
+        if int(self.batch_size) < 1 or int(self.n_reuse) < 0 or not float(self.beta_growth) > 0:
+            raise ValueError(f"parameters batch_size must be >= 1, n_reuse >= 0 and beta_growth > 0, got "
+                             f"{self.batch_size}, {self.n_reuse}, {self.beta_growth}")
+        if self.algorithm.lower() == "power" and int(self.batch_size) != 1:
+            raise ValueError("PoWER (Algorithm 4) updates after every rollout: batch_size must be 1")
+        if int(self.n_reuse) and self.algorithm.lower() != "pi2":
+            raise ValueError(f"n_reuse is a PI2 setting; algorithm is {self.algorithm!r}")
         self.optimizer = None
         self.last_rollout_id = -1
         self.best_rewards: list[float] = []
+        self.batch: list[tuple[list[float], float]] = []  # rollouts (θ + ε, reward) not yet told
         self._last_result: dict | None = None
         self._init_result = self.create_publisher(Float64MultiArray, "/power/init/result", RELIABLE)
         self._update_result = self.create_publisher(Float64MultiArray, "/power/update/result", RELIABLE)
@@ -74,9 +88,12 @@ class PowerNode(Node):
     def _build(self, n_kernels: int, gamma: np.ndarray, theta0: np.ndarray):
         factory = ExplorationNoise.correlated if self.noise_kind == "correlated" else ExplorationNoise.diagonal
         noise = factory(n_kernels, gamma, beta_mode=self.beta_mode)
-        kwargs = dict(theta0=theta0, noise=noise, seed=int(self.seed))
+        kwargs = dict(theta0=theta0, noise=noise, seed=int(self.seed), batch_size=int(self.batch_size),
+                      beta_growth=float(self.beta_growth))
         if self.algorithm.lower() == "power":
             kwargs.update(n_best=int(self.n_best), n_initial=int(self.n_initial), anneal_beta=bool(self.anneal_beta))
+        if self.algorithm.lower() == "pi2":
+            kwargs.update(n_reuse=int(self.n_reuse))
         return make_optimizer(self.algorithm, **kwargs)
 
     def _persist(self):
@@ -87,7 +104,7 @@ class PowerNode(Node):
         self.optimizer.save(tmp)
         arrays, meta = load_state(tmp)
         meta["bic_ros"] = {"last_rollout_id": self.last_rollout_id, "best_rewards": self.best_rewards,
-                           "last_result": self._last_result}
+                           "batch": self.batch, "last_result": self._last_result}
         save_state(tmp, arrays, meta)
         os.replace(tmp, self.state_file)  # atomic: a crash leaves the previous state
 
@@ -103,6 +120,7 @@ class PowerNode(Node):
         extra = meta.get("bic_ros", {})
         self.last_rollout_id = int(extra.get("last_rollout_id", -1))
         self.best_rewards = list(extra.get("best_rewards", []))
+        self.batch = [(list(params), float(reward)) for params, reward in extra.get("batch", [])]
         self._last_result = extra.get("last_result")
         return True
 
@@ -138,7 +156,7 @@ class PowerNode(Node):
             self._init_result.publish(pack_segments({"request_id": request_id, "status": INVALID}))
             self._report("init", INVALID, str(err), request_id)
             return
-        self.last_rollout_id, self.best_rewards, self._last_result = -1, [], None
+        self.last_rollout_id, self.best_rewards, self.batch, self._last_result = -1, [], [], None
         status = RESUMED if self._try_resume(theta0) else OK
         self._init_result.publish(pack_segments({
             "request_id": request_id, "status": status, "n_rollouts": self.optimizer.n_rollouts,
@@ -172,7 +190,12 @@ class PowerNode(Node):
         try:
             if noise.shape != theta.shape:
                 raise ValueError(f"noise has {noise.size} values, expected {theta.size}")
-            self.optimizer.tell((theta + noise)[None, :], np.array([reward]))
+            rollout_batch((theta + noise)[None, :], np.array([reward]), theta.size)  # finite, before batching
+            batch = self.batch + [((theta + noise).tolist(), reward)]
+            if len(batch) == self.optimizer.batch_size:  # a rejected batch leaves the earlier rollouts queued
+                self.optimizer.tell(np.array([b[0] for b in batch]), np.array([b[1] for b in batch]))
+                batch = []
+            self.batch = batch
         except ValueError as err:
             self._reply_error(request_id, rollout_id, INVALID, str(err))
             return
@@ -181,7 +204,8 @@ class PowerNode(Node):
         self.last_rollout_id = rollout_id
         self._last_result = {"request_id": request_id, "rollout_id": rollout_id, "status": OK,
                              "beta": self.optimizer.beta, "in_best": float(in_best),
-                             "n_rollouts": self.optimizer.n_rollouts, "n_updates": self.optimizer.n_updates,
+                             "n_rollouts": self.optimizer.n_rollouts + len(self.batch),
+                             "n_updates": self.optimizer.n_updates,
                              "theta": self.optimizer.theta.tolist()}
         self._persist()
         self._update_result.publish(pack_segments(self._last_result))
