@@ -10,7 +10,7 @@ Runs one trial per mode through ``scripts/run_experiment.py`` (each a fresh brin
 
 and prints, per mode, the mean wall time of a rollout as the logic node measured it (move to start,
 reset, execute, evaluate), the rollouts per minute that gives, and the rate including the graph's
-start-up. Default demonstration: ``runs/demo/teacher_demo`` if it exists, else the synthetic swing.
+start-up. Default demonstration: the shipped ``data/demos/teacher_demo``.
 The trials run one after the other, never together.
 """
 
@@ -30,7 +30,7 @@ import yaml
 from bic_ros.experiments.results import Experiment
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT_DEMO = REPO / "runs" / "demo" / "teacher_demo"
+DEFAULT_DEMO = REPO / "data" / "demos" / "teacher_demo"
 
 
 def bench(mode: str, demo: str, rollouts: int, overrides: dict, work: Path) -> dict:
@@ -57,13 +57,13 @@ def bench(mode: str, demo: str, rollouts: int, overrides: dict, work: Path) -> d
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--demo", help="demonstration bag (default runs/demo/teacher_demo, else synthetic)")
+    p.add_argument("--demo", help="demonstration bag (default data/demos/teacher_demo)")
     p.add_argument("--rollouts", type=int, default=6, help="rollouts per mode (default 6)")
     p.add_argument("--modes", nargs="+", default=["vision", "ground_truth"], choices=["vision", "ground_truth"])
     p.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE")
     p.add_argument("--keep", type=Path, help="keep the run directories here instead of a temporary directory")
     args = p.parse_args(argv)
-    demo = args.demo or (str(DEFAULT_DEMO) if DEFAULT_DEMO.exists() else "synthetic")
+    demo = args.demo or str(DEFAULT_DEMO)
     overrides = {k: yaml.safe_load(v) for k, _, v in (s.partition("=") for s in args.set)}
     with tempfile.TemporaryDirectory(prefix="bench_learning_") as tmp:
         work = args.keep or Path(tmp)

@@ -42,15 +42,16 @@ def test_bag_is_a_complete_mcap_bag_with_metadata_ros2_bag_info_reads(tmp_path):
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["storage_identifier"] == "mcap" and meta["message_count"] == 10
     assert meta["topics_with_message_count"][0]["topic_metadata"]["name"] == POSE_TOPIC
-    mcap = next(bag.glob("*.mcap"))
+    mcap = bag / "demo.mcap"  # named after the bag, not after its temporary directory
+    assert meta["relative_file_paths"] == ["demo.mcap"]
     assert mcap.read_bytes()[:8] == b"\x89MCAP0\r\n" and mcap.read_bytes()[-8:] == b"\x89MCAP0\r\n"
-    assert not (tmp_path / "demo.partial").exists()
+    assert list(tmp_path.iterdir()) == [bag]  # the temporary directory is gone
 
 
 def test_discarded_or_unfinished_bag_never_appears_at_the_final_path(tmp_path):
     writer = DemoBagWriter(tmp_path / "a", {POSE_TOPIC: POSE_TYPE})
     writer.write(POSE_TOPIC, 1, pose_cdr(0.0, 0.0, 0.0))
-    assert not (tmp_path / "a").exists()  # still recording: only the .partial exists
+    assert [p.name for p in tmp_path.iterdir()] == [".a.partial"]  # still recording: not at the final path
     writer.discard()
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(DemoBagError, match="already exists"):
@@ -76,7 +77,7 @@ def test_empty_bag_is_refused(tmp_path):
 
 def test_truncated_bag_file_is_refused(tmp_path):
     bag = write_bag(tmp_path / "cut")
-    mcap = next(bag.glob("*.mcap"))
+    mcap = bag / "cut.mcap"
     mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
     with pytest.raises(DemoBagError, match="not a complete rosbag2 bag|corrupt"):
         load_demo(bag)

@@ -24,7 +24,7 @@ from bic_ros.demo_bag import load_demo
 from bic_ros.experiments.config import ConfigError, load_config, parse_config
 from bic_ros.experiments.report import FIGURES, write_report
 from bic_ros.experiments.results import Experiment, TrialRun, read_jsonl
-from bic_ros.experiments.stats import (SafetyRow, learning_curve, one_sided_t, peak_cartesian_acceleration,
+from bic_ros.experiments.stats import (SafetyRow, learning_curve, measured_dt, one_sided_t, peak_cartesian_acceleration,
                                        summarize_safety, table2_row, thesis_tests, thesis_tests_from_thesis_numbers)
 from bic_ros.experiments.synthetic_demo import write_swing_demo
 from bic_ros.policy import BallInCupPolicy
@@ -110,7 +110,7 @@ def test_the_shipped_configurations_load_and_differ_from_case_a_only_where_they_
                 "ablation_ground_truth_reward": {"logic.success_judge": "ground_truth"}}
     for name, changed in expected.items():
         c = configs[name]
-        assert c.baseline == "table2_case_a" and c.seeds == a.seeds
+        assert c.baseline == "table2_case_a" and c.seeds == a.seeds[: c.trials]  # paired with case A's trials
         assert {k: v for k, v in c.overrides.items() if a.overrides.get(k) != v} == changed
     assert configs["ablation_ground_truth_reward"].reward == "ground_truth"
 
@@ -256,14 +256,21 @@ def test_peak_cartesian_acceleration_is_exact_for_a_parabola():
     assert peak_cartesian_acceleration(yz[:2]) is None
 
 
-def test_safety_summary_separates_krc_stops_fri_aborts_and_truncated_rollouts():
-    def row(speed, samples=200, stop=None, aborted=None):
-        return SafetyRow("e", 1, 0, "learning", speed, 0.3, 10.0, samples, stop, aborted)
+def test_measured_path_period_comes_from_its_stamps():
+    handshake_then_50hz = [0.0, 0.0, 0.0] + [0.04 * k for k in range(1, 20)]  # first pose held, then every 2nd cycle
+    assert measured_dt({"measured_t": handshake_then_50hz}) == pytest.approx(0.04)
+    assert measured_dt({"measured_yz": [[0, 0]] * 5}) == 0.02  # records from before the stamps: 50 Hz
+
+
+def test_safety_summary_separates_krc_stops_fri_aborts_repeats_and_truncated_rollouts():
+    def row(speed, samples=200, stop=None, aborted=None, attempts=1):
+        return SafetyRow("e", 1, 0, "learning", speed, 0.3, 10.0, samples, stop, aborted, attempts)
 
     rows = [row(0.9), row(1.05, 50, "speed limit of a7", "safety stop: speed limit of a7"),
-            row(0.95, 90, None, "started in monitor mode"), row(0.01, 40), row(0.8), row(1.2)]
+            row(0.95, 90, None, "started in monitor mode"), row(0.01, 40), row(0.8, attempts=3), row(1.2)]
     s = summarize_safety("e", "correlated", rows)
     assert (s.rollouts, s.over_speed, s.over_torque, s.stops, s.fri_aborts, s.short) == (6, 2, 0, 1, 1, 1)
+    assert s.repeated == 2  # the third attempt of one rollout ran in full
     assert s.speed == pytest.approx((np.median([0.9, 1.05, 0.95, 0.01, 0.8, 1.2]),
                                      np.percentile([0.9, 1.05, 0.95, 0.01, 0.8, 1.2], 95), 1.2))
 
@@ -287,6 +294,11 @@ def test_report_renders_every_figure_and_the_tables_from_the_run_directories(tmp
                          case="B", **common)
     abl = write_experiment(tmp_path / "c", "ablation", {1: ([False] * 12, {"outcome": "limit"})},
                            baseline="case_a", **common)
+    for path, finished_after in ((a, 42.0), (b, 90.0)):  # A and B ran from one queue of trials
+        meta = json.loads((path / "experiment.json").read_text())
+        meta["sessions"] = [{"wall_time": 90.0, "pool": ["case_a", "case_b"], "started": "T0",
+                             "finished_after": finished_after, "jobs": 2}]
+        (path / "experiment.json").write_text(json.dumps(meta))
     report = write_report([a, b, abl], tmp_path / "out", n_replays=2)
     text = report.read_text()
     for name in FIGURES:
@@ -302,6 +314,9 @@ def test_report_renders_every_figure_and_the_tables_from_the_run_directories(tmp
     rows = (tmp_path / "out" / "safety_rollouts.csv").read_text().splitlines()
     assert len(rows) == 1 + (12 + 20 + 10) + (8 + 10) + 12  # header + every executed rollout
     assert "| case_a | correlated | 42 | 0.50, 0.50, 0.50 | 0 | 0.25, 0.25, 0.25 | 0 |" in text
+    assert "| case_a | 1 | 2 | pool: last trial done after 0.7 min | 42 | – |" in text
+    assert "| case_a + case_b | T0 | 1.5 min | 60 | 40.0 |" in text  # the pool's 42 + 18 rollouts in 90 s
+    assert "| ablation | 1 | ? | 1.0 min | 12 | 12.0 |" in text
 
 
 # -- the runner -------------------------------------------------------------------------------------------

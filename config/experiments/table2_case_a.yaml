@@ -1,10 +1,9 @@
 # Thesis 6.3, Table 2 case A: 11 initial rollouts before the first update, importance sampling over
 # the 8 best, 55 kernels per DMP, y and z perturbed (110 parameters), correlated noise (eqs 37-41)
 # with beta annealing (eq 40), reward from the camera; 14 independent trials.
-# The demonstration is recorded once with the simulated teacher and shared by every experiment, so
-# that A, B and the ablations learn from the same one:
-#   python scripts/bringup.py --headless --record-only --set recorder.bag_dir=$PWD/runs/demo
-#   mv runs/demo/demo_<time>_<n> runs/demo/teacher_demo
+# Every experiment learns from the same demonstration, shipped in the repository (data/demos/README.md:
+# recorded once with the simulated teacher, bringup.py --record-only), so A, B and the ablations
+# start alike on any checkout.
 name: table2_case_a
 case: A
 description: thesis case A, 11 initial rollouts
@@ -12,7 +11,7 @@ trials: 14
 first_seed: 1
 rollouts: 150
 reward: vision
-demo: runs/demo/teacher_demo
+demo: data/demos/teacher_demo
 set:
   logic.n_kernels: 55           # y and z perturbed: logic.yaml's perturbed_dofs default. (It cannot be
                                 # passed here: bringup writes -p perturbed_dofs:=[y,z] and rcl reads y as a bool.)

@@ -1,7 +1,8 @@
 """Demonstration bags: rosbag2 (MCAP) files written atomically and read back as DMP-ready arrays.
 
-Writing (:class:`DemoBagWriter`) goes to ``<name>.partial/`` and is renamed to ``<name>/`` only
-after the MCAP footer and ``metadata.yaml`` are written, so an interrupted recording leaves either
+Writing (:class:`DemoBagWriter`) goes to ``.<name>.partial/<name>/`` and is moved to ``<name>/``
+only after the MCAP footer and ``metadata.yaml`` are written (the bag keeps its final file name,
+``<name>.mcap``), so an interrupted recording leaves either
 a complete bag of what was recorded or no bag at the final path — never a corrupt one. Messages
 are stored as the CDR bytes received from DDS (``raw=True`` subscriptions), which is what
 ``ros2 bag`` stores too.
@@ -46,10 +47,11 @@ class DemoBagWriter:
         self.path = Path(path)
         if self.path.exists():
             raise DemoBagError(f"bag path {self.path} already exists")
-        self._partial = self.path.with_name(self.path.name + ".partial")
+        self._partial = self.path.with_name(f".{self.path.name}.partial")
         shutil.rmtree(self._partial, ignore_errors=True)  # a crashed earlier attempt
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._writer = Writer(self._partial, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._partial.mkdir(parents=True)
+        # rosbags names the storage file after its directory: write it under the final name
+        self._writer = Writer(self._partial / self.path.name, version=9, storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
         self._connections = {t: self._writer.add_connection(t, ty, typestore=_TYPESTORE) for t, ty in topics.items()}
         self.counts = dict.fromkeys(topics, 0)
@@ -62,7 +64,8 @@ class DemoBagWriter:
     def close(self) -> Path:
         """Finish the bag and move it to its final path; returns that path."""
         self._writer.close()
-        self._partial.rename(self.path)
+        (self._partial / self.path.name).rename(self.path)
+        self._partial.rmdir()
         return self.path
 
     def discard(self) -> None:

@@ -202,7 +202,8 @@ def learned_trajectories(demo: Demo, policy: BallInCupPolicy, first: dict, last:
         for record, style, label in ((first, dict(color="tab:blue", ls="--"), "measured, rollout 1"),
                                      (last, dict(color="tab:orange", ls="--"), f"measured, rollout {last['rollout_id'] + 1}")):
             yz = np.asarray(record["measured_yz"])
-            ax.plot(np.arange(len(yz)) * measured_dt, yz[:, d], label=label, **style)
+            t = record.get("measured_t") or np.arange(len(yz)) * measured_dt  # older records: no stamps
+            ax.plot(t, yz[:, d], label=label, **style)
         ax.set(xlabel="t (s)", ylabel=f"{DOF_NAMES[d]} (m)")
     axes[0].legend(fontsize=8)
     return _save(fig, path)

@@ -235,9 +235,9 @@ def _trajectory_section(main, policy, demo, fig_dir) -> list[str]:
         lines += ["", f"![learned trajectories](figures/{FIGURES[7]})", "",
                   f"Figure 35: trial seed {example.seed} of {main.name}: commanded y/z at rollout 1 (θ₀ + ε) and with "
                   f"the final θ (after {len(example.updates)} updates), measured in rollout 1 and rollout "
-                  f"{last['rollout_id'] + 1}. The measured time axis starts when command mode was requested: the "
-                  "FRI handshake (about 0.1 s holding the first pose) comes before the first commanded pose, and "
-                  "`rollouts.jsonl` keeps no stamps to align it further."]
+                  f"{last['rollout_id'] + 1}. Measured poses are placed at the time of the commanded pose they answer "
+                  "(`measured_t`); the FRI handshake, which holds the first pose for about 0.1 s, sits at t = 0. "
+                  "Records written before `measured_t` was kept are drawn at 50 Hz from the request of command mode."]
     return lines + [""]
 
 
@@ -261,21 +261,24 @@ def _safety_section(experiments, out, reference) -> list[str]:
     lines = ["## Safety of the executed rollouts", "",
              "| experiment | noise | rollouts | peak joint speed / limit: median, p95, max | > 1 | "
              "peak joint torque / limit: median, p95, max | > 1 | peak Cartesian acceleration (m/s²): median, p95, max "
-             "| KRC safety stops | FRI aborts | not executed in full |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| KRC safety stops | FRI aborts | not executed in full | cut by the FRI link and repeated |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for s in summaries:
         lines.append(f"| {s.experiment} | {s.noise} | {s.rollouts} | {', '.join(_f(v, '.2f') for v in s.speed)} | "
                      f"{s.over_speed} | {', '.join(_f(v, '.2f') for v in s.torque)} | {s.over_torque} | "
-                     f"{', '.join(_f(v, '.1f') for v in s.acceleration)} | {s.stops} | {s.fri_aborts} | {s.short} |")
+                     f"{', '.join(_f(v, '.1f') for v in s.acceleration)} | {s.stops} | {s.fri_aborts} | {s.short} | {s.repeated} |")
     lines.append(f"| replayed DMP (Figure 33, replay 0) | none | 1 | {float(np.max(reference.peak_joint_speed_ratio)):.2f} "
-                 f"| | {float(np.max(reference.peak_joint_torque_ratio)):.2f} | | {_f(ref_acc)} | | | |")
+                 f"| | {float(np.max(reference.peak_joint_torque_ratio)):.2f} | | {_f(ref_acc)} | | | | |")
     lines += ["", f"Ratios are the largest |q̇| / rated speed and |τ| / rated torque of any joint over the rollout, "
               f"checked every 1 ms by the simulated KRC (LWR4+ limits: {limits}). The Cartesian acceleration is "
               f"the peak |(ÿ, z̈)| of the measured TCP path (50 Hz, central second differences); the LWR4+ has no "
               f"rated Cartesian acceleration, so the replayed demonstration's is the reference. KRC safety stops: "
               f"a limit exceeded persistently (the arm is braked; the rollout earns 0). FRI aborts: command mode lost "
-              f"for another reason (in lock-step, an answer later than 1 s of wall time, i.e. an overloaded machine). "
-              f"Not executed in full: neither, yet fewer than half the usual measured poses. All of these are counted "
-              f"rollouts with reward 0 unless vision lost the ball. Every rollout: `safety_rollouts.csv`.", ""]
+              f"for another reason (in lock-step, an answer later than 1 s of wall time, i.e. an overloaded machine); "
+              f"the logic node now repeats such a rollout (same noise) and counts the attempt under 'repeated', so "
+              f"FRI aborts appear only in runs made before that. Not executed in full: neither, yet fewer than half "
+              f"the usual measured poses. Stops, aborts and short rollouts are counted rollouts with reward 0 unless "
+              f"vision lost the ball. Every rollout: `safety_rollouts.csv`.", ""]
     return lines
 
 

@@ -152,6 +152,13 @@ def learning_curve(trials: list[TrialRun]) -> tuple[np.ndarray, np.ndarray, np.n
     return mean, spread, count
 
 
+def measured_dt(record: dict) -> float:
+    """Sampling period of a rollout's ``measured_yz``: from its ``measured_t`` stamps (s since the
+    first commanded pose), or the logic node's 50 Hz for records written before they were kept."""
+    t = np.asarray(record.get("measured_t") or [], dtype=float)
+    return float(np.median(np.diff(t))) if len(t) > 1 else MEASURED_DT
+
+
 def peak_cartesian_acceleration(measured_yz, dt: float = MEASURED_DT) -> float | None:
     """Largest |(ÿ, z̈)| of a measured path sampled every ``dt``, by central second differences."""
     p = np.asarray(measured_yz, dtype=float)
@@ -175,6 +182,7 @@ class SafetyRow:
     samples: int  # measured poses recorded (50 Hz)
     safety_stop: str | None
     aborted: str | None
+    attempts: int  # > 1: FRI left command mode for a reason outside the policy and the rollout was repeated
 
 
 def safety_rows(experiment: Experiment) -> list[SafetyRow]:
@@ -184,8 +192,8 @@ def safety_rows(experiment: Experiment) -> list[SafetyRow]:
             truth = r["ground_truth"]
             rows.append(SafetyRow(experiment.name, trial.seed, r["rollout_id"], r["phase"],
                                   float(truth["peak_joint_speed_ratio"]), float(truth["peak_joint_torque_ratio"]),
-                                  peak_cartesian_acceleration(r["measured_yz"]), len(r["measured_yz"]),
-                                  truth.get("safety_stop"), r.get("aborted")))
+                                  peak_cartesian_acceleration(r["measured_yz"], measured_dt(r)), len(r["measured_yz"]),
+                                  truth.get("safety_stop"), r.get("aborted"), int(r.get("attempts", 1))))
     return rows
 
 
@@ -204,6 +212,7 @@ class SafetySummary:
     stops: int  # rollouts the KRC stopped (a limit exceeded persistently)
     fri_aborts: int  # rollouts in which FRI left command mode for another reason
     short: int  # neither, yet under half the median number of measured poses: not executed in full
+    repeated: int  # attempts cut by the FRI link and run again (not counted as rollouts)
 
 
 def summarize_safety(name: str, noise: str, rows: list[SafetyRow]) -> SafetySummary:
@@ -216,4 +225,5 @@ def summarize_safety(name: str, noise: str, rows: list[SafetyRow]) -> SafetySumm
                          spread([r.torque_ratio for r in rows]), spread([r.cartesian_acceleration for r in rows]),
                          sum(r.speed_ratio > 1 for r in rows), sum(r.torque_ratio > 1 for r in rows),
                          sum(bool(r.safety_stop) for r in rows), sum(bool(r.aborted and not r.safety_stop) for r in rows),
-                         sum(not r.aborted and not r.safety_stop and r.samples < typical / 2 for r in rows))
+                         sum(not r.aborted and not r.safety_stop and r.samples < typical / 2 for r in rows),
+                         sum(r.attempts - 1 for r in rows))

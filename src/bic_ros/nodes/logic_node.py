@@ -201,7 +201,7 @@ class LogicNode(Node):
             # not of the policy: the rollout did not happen as commanded, so it is done again.
             raise RolloutInterrupted(f"FRI left command mode: {aborted}")
         return {"vision": seen, "ground_truth": truth, "aborted": aborted,
-                "measured": [m[1].tolist() for m in self.streamer.measured[:: max(1, int(0.02 / cycle))]]}
+                "measured": [[m[0] * cycle, *m[1].tolist()] for m in self.streamer.measured[:: max(1, int(0.02 / cycle))]]}
 
     def evaluate(self, observed: dict) -> dict:
         """Reward (eq 36) and success of a performed rollout, from the configured sources."""
@@ -324,7 +324,8 @@ class LogicNode(Node):
                   "wall_time": time.monotonic() - started,
                   "sim_time": self.get_clock().now().nanoseconds * 1e-9 - sim_started, **evaluation_result,
                   "vision": observed["vision"], "ground_truth": observed["ground_truth"],
-                  "aborted": observed["aborted"], "attempts": attempt, "measured_yz": [m[1:] for m in observed["measured"]]}
+                  "aborted": observed["aborted"], "attempts": attempt, "measured_t": [round(m[0], 6) for m in observed["measured"]],
+                  "measured_yz": [m[2:] for m in observed["measured"]]}
         self._append(record)
         self.next_rollout = rollout_id + 1
         in_best = None
