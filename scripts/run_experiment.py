@@ -407,12 +407,15 @@ class Runner:
                      for t in self.running.values()}
         total = done = 0
         remaining = 0.0
+        lengths = [self._finished_lengths(e) for e, _ in self.experiments]
+        every = [n for ns in lengths for n in ns]
         for index, (experiment, _) in enumerate(self.experiments):
             pending = self.pending(experiment)
             total += len(experiment.config.seeds)
             done += len(experiment.config.seeds) - len(pending)
-            finished = self._finished_lengths(experiment)
-            expected = sum(finished) / len(finished) if finished else experiment.config.rollouts
+            finished = lengths[index] or every  # none finished yet: guess from the pool's trials
+            expected = min(sum(finished) / len(finished), experiment.config.rollouts) if finished \
+                else experiment.config.rollouts
             remaining += sum(max(expected - completed.get((index, s), 0), 1.0) for s in pending)
         eta = remaining * elapsed / seen if seen else None
         several = len(self.experiments) > 1

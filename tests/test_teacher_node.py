@@ -13,7 +13,10 @@ from bic_ros.nodes.teacher_node import TeacherNode
 
 
 def record(ros_context, executor, make_node, spin_until, tmp_path, path_file):
-    fri = FriSimNode(context=ros_context, parameter_overrides=[Parameter("idle_realtime_factor", value=20.0)])
+    # A lock-step cycle is only given up after lock_step_timeout of wall time; a loaded machine
+    # (the test suite beside experiments) must not change the recorded physics, so wait long.
+    fri = FriSimNode(context=ros_context, parameter_overrides=[Parameter("idle_realtime_factor", value=20.0),
+                                                               Parameter("lock_step_timeout", value=30.0)])
     teacher = TeacherNode(context=ros_context, parameter_overrides=[Parameter("path_file", value=str(path_file)),
                                                                     Parameter("settle_time", value=0.2)])
     recorder = RecorderNode(context=ros_context, parameter_overrides=[Parameter("bag_dir", value=str(tmp_path / "bags"))])
