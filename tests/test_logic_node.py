@@ -94,6 +94,8 @@ def test_whole_graph_runs_rollouts_with_ground_truth_reward(ros_context, executo
     for r in rollouts:  # every rollout was executed through FRI: the measured path moved in y
         yz = np.array(r["measured_yz"])
         assert np.ptp(yz[:, 0]) > 0.1 and r["aborted"] is None
+        t = np.array(r["measured_t"])  # sim seconds from the first measured pose, every 2nd 10 ms cycle
+        assert len(t) == len(yz) and t[0] == 0.0 and np.allclose(np.diff(t), 0.02, rtol=0, atol=1e-9)
         assert r["reward"] == (0.0 if r["ground_truth"]["crossing_distance"] is None else
                                pytest.approx(np.exp(-100 * r["ground_truth"]["crossing_distance"] ** 2)))
     spin_until(lambda: len(episodes) == 3, what="three episode reports")

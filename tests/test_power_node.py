@@ -104,7 +104,8 @@ def test_pi2_collects_a_batch_then_updates_like_the_library(ros_context, executo
             executor.remove_node(node)
             node.destroy_node()
             node = make_power(ros_context, executor, **settings)
-            assert client.init(K, GAMMA, theta0, client.spin_once)["status_name"] == "resumed"
+            init = client.init(K, GAMMA, theta0, client.spin_once)
+            assert init["status_name"] == "resumed" and init["n_rollouts"][0] == 4  # 3 told + 1 queued
         noise = rng.normal(size=2 * K)
         batch_theta = reference.theta
         if rollout_id % 3 == 0:

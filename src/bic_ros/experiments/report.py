@@ -235,8 +235,9 @@ def _trajectory_section(main, policy, demo, fig_dir) -> list[str]:
         lines += ["", f"![learned trajectories](figures/{FIGURES[7]})", "",
                   f"Figure 35: trial seed {example.seed} of {main.name}: commanded y/z at rollout 1 (θ₀ + ε) and with "
                   f"the final θ (after {len(example.updates)} updates), measured in rollout 1 and rollout "
-                  f"{last['rollout_id'] + 1}. Measured poses are placed at the time of the commanded pose they answer "
-                  "(`measured_t`); the FRI handshake, which holds the first pose for about 0.1 s, sits at t = 0. "
+                  f"{last['rollout_id'] + 1}. Measured poses are drawn at their stamps (`measured_t`, from the "
+                  "first measured pose of the stream), so the FRI handshake, which holds the first pose for about "
+                  "0.1 s, comes before the first commanded pose. "
                   "Records written before `measured_t` was kept are drawn at 50 Hz from the request of command mode."]
     return lines + [""]
 

@@ -153,8 +153,8 @@ def learning_curve(trials: list[TrialRun]) -> tuple[np.ndarray, np.ndarray, np.n
 
 
 def measured_dt(record: dict) -> float:
-    """Sampling period of a rollout's ``measured_yz``: from its ``measured_t`` stamps (s since the
-    first commanded pose), or the logic node's 50 Hz for records written before they were kept."""
+    """Sampling period of a rollout's ``measured_yz``: from its ``measured_t`` stamps (sim s since
+    the first measured pose), or the logic node's 50 Hz for records written before they were kept."""
     t = np.asarray(record.get("measured_t") or [], dtype=float)
     return float(np.median(np.diff(t))) if len(t) > 1 else MEASURED_DT
 

@@ -201,7 +201,8 @@ class LogicNode(Node):
             # not of the policy: the rollout did not happen as commanded, so it is done again.
             raise RolloutInterrupted(f"FRI left command mode: {aborted}")
         return {"vision": seen, "ground_truth": truth, "aborted": aborted,
-                "measured": [[m[0] * cycle, *m[1].tolist()] for m in self.streamer.measured[:: max(1, int(0.02 / cycle))]]}
+                "measured": [[(m[0] - self.streamer.measured[0][0]) * 1e-9, *m[1].tolist()]  # stamp: s since the first
+                             for m in self.streamer.measured[:: max(1, int(0.02 / cycle))]]}
 
     def evaluate(self, observed: dict) -> dict:
         """Reward (eq 36) and success of a performed rollout, from the configured sources."""

@@ -159,9 +159,10 @@ class PowerNode(Node):
         self.last_rollout_id, self.best_rewards, self.batch, self._last_result = -1, [], [], None
         status = RESUMED if self._try_resume(theta0) else OK
         self._init_result.publish(pack_segments({
-            "request_id": request_id, "status": status, "n_rollouts": self.optimizer.n_rollouts,
+            "request_id": request_id, "status": status, "n_rollouts": self.optimizer.n_rollouts + len(self.batch),
             "beta": self.optimizer.beta, "theta": self.optimizer.theta}))
-        self._report("init", status, f"{self.optimizer.n_params} parameters, {self.optimizer.n_rollouts} "
+        self._report("init", status, f"{self.optimizer.n_params} parameters, "
+                                     f"{self.optimizer.n_rollouts + len(self.batch)} "
                                      f"rollouts so far, last rollout id {self.last_rollout_id}", request_id)
 
     def _on_update(self, msg: Float64MultiArray):
