@@ -25,7 +25,6 @@ Progress (trials done, the current rollout of each running trial, ETA) goes to s
 from __future__ import annotations
 
 import argparse
-import ctypes
 import datetime
 import json
 import os
@@ -40,6 +39,7 @@ from pathlib import Path
 
 from bic_ros.experiments.config import ConfigError, ExperimentConfig, load_config, resolve_demo
 from bic_ros.experiments.results import EXPERIMENT_FILE
+from bic_ros.process_graph import die_with_parent
 
 REPO = Path(__file__).resolve().parents[1]
 BRINGUP = REPO / "scripts" / "bringup.py"
@@ -55,10 +55,6 @@ class Stop(Exception):
 
 def _raise_stop(signum, _frame):
     raise Stop(signal.Signals(signum).name)
-
-
-def _die_with_parent():  # in the child between fork and exec: SIGTERM when the runner dies
-    ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)
 
 
 def kill_marked(token: str) -> list[int]:
@@ -183,7 +179,7 @@ class Trial:
             log.flush()
             self.process = subprocess.Popen(self.command(config, demo_bag), env=env, stdout=log,
                                             stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=REPO,
-                                            start_new_session=True, preexec_fn=_die_with_parent)
+                                            start_new_session=True, preexec_fn=die_with_parent)
         self.started = time.monotonic()
         self.tail = RolloutTail(self.run_dir / "rollouts.jsonl")
 
@@ -266,7 +262,7 @@ def record_demo(bag_dir: Path, domain_id: int) -> Path:
     try:
         with open(log_path, "w") as log:
             code = subprocess.run(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                  cwd=REPO, start_new_session=True, preexec_fn=_die_with_parent).returncode
+                                  cwd=REPO, start_new_session=True, preexec_fn=die_with_parent).returncode
     finally:
         kill_marked(token)
     found = re.findall(r"\[bringup\] demonstration saved: (.+)", log_path.read_text())
@@ -496,7 +492,8 @@ def main(argv=None) -> int:
     runner = None
     previous = {sig: signal.signal(sig, _raise_stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
     shared_with = [e.config.name for e in experiments]
-    sessions = [{"started": now_iso(), "jobs": args.jobs, "seeds": list(e.config.seeds), "git": git_state(),
+    code_state, started_at = git_state(), now_iso()
+    sessions = [{"started": started_at, "jobs": args.jobs, "seeds": list(e.config.seeds), "git": code_state,
                  "pool": shared_with} for e in experiments]
     started = time.monotonic()
     status = "error"

@@ -22,7 +22,8 @@ from pathlib import Path
 _PR_SET_PDEATHSIG = 1
 
 
-def _die_with_parent():  # runs in the child between fork and exec
+def die_with_parent():
+    """``preexec_fn`` for a child process: SIGTERM it when its parent dies (runs between fork and exec)."""
     ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
@@ -80,7 +81,7 @@ class ProcessGraph:
     def start(self, spec: NodeSpec) -> subprocess.Popen:
         proc = subprocess.Popen(spec.command(), env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 stdin=subprocess.DEVNULL, text=True, bufsize=1, start_new_session=True,
-                                preexec_fn=_die_with_parent)
+                                preexec_fn=die_with_parent)
         self.procs[spec.name], self.specs[spec.name] = proc, spec
         self.restarts.setdefault(spec.name, 0)
         threading.Thread(target=self._pump, args=(spec.name, proc), daemon=True).start()

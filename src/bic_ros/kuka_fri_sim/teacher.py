@@ -235,8 +235,7 @@ class HandModel:
         """Force/torque (6,) the hand applies to the TCP at time ``t`` (world axes, N and Nm)."""
         p = np.asarray(measured_position, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise ValueError(f"measured_position must be 3 finite values, "
-                             f"got {measured_position!r}")
+            raise ValueError(f"measured_position must be 3 finite values, got {measured_position!r}")
         position, velocity = self.target(t)
         dt = np.inf if self._previous is None else t - self._previous[0]
         if 0 < dt < np.inf:  # a repeated time stamp keeps the last velocity and tremor

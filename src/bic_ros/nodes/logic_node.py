@@ -200,9 +200,10 @@ class LogicNode(Node):
             # FRI left command mode for a reason of the link (a missed cycle on a loaded machine),
             # not of the policy: the rollout did not happen as commanded, so it is done again.
             raise RolloutInterrupted(f"FRI left command mode: {aborted}")
+        sampled = self.streamer.measured[:: max(1, int(0.02 / cycle))]  # (stamp ns, position, quaternion) at 50 Hz
         return {"vision": seen, "ground_truth": truth, "aborted": aborted,
-                "measured": [[(m[0] - self.streamer.measured[0][0]) * 1e-9, *m[1].tolist()]  # stamp: s since the first
-                             for m in self.streamer.measured[:: max(1, int(0.02 / cycle))]]}
+                "measured_t": [round((m[0] - sampled[0][0]) * 1e-9, 6) for m in sampled],  # s since the first
+                "measured_yz": [m[1][1:].tolist() for m in sampled]}
 
     def evaluate(self, observed: dict) -> dict:
         """Reward (eq 36) and success of a performed rollout, from the configured sources."""
@@ -325,8 +326,8 @@ class LogicNode(Node):
                   "wall_time": time.monotonic() - started,
                   "sim_time": self.get_clock().now().nanoseconds * 1e-9 - sim_started, **evaluation_result,
                   "vision": observed["vision"], "ground_truth": observed["ground_truth"],
-                  "aborted": observed["aborted"], "attempts": attempt, "measured_t": [round(m[0], 6) for m in observed["measured"]],
-                  "measured_yz": [m[2:] for m in observed["measured"]]}
+                  "aborted": observed["aborted"], "attempts": attempt, "measured_t": observed["measured_t"],
+                  "measured_yz": observed["measured_yz"]}
         self._append(record)
         self.next_rollout = rollout_id + 1
         in_best = None
