@@ -36,10 +36,10 @@ from pathlib import Path
 
 import numpy as np
 
-from bic_ros.experiments.free_space_tosses import (camera_view, measure_fused, random_toss, render_toss,
-                                                   undisturbed)
+from bic_ros.experiments.free_space_tosses import measure_fused, random_toss, render_toss, undisturbed
 from bic_ros.kuka_fri_sim.camera import SIDE_KINECT, KinectSpec
 from bic_ros.kuka_fri_sim.kinect_effects import KinectEffects
+from bic_ros.learning.inprocess import camera_view
 from bic_ros.kuka_fri_sim.sim import BallInCupSim, SimConfig
 from bic_ros.vision import DetectorParams, EpisodeDetector, Outcome
 

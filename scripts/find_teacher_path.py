@@ -4,7 +4,10 @@ Run: ``nice -n 5 .venv/bin/python scripts/find_teacher_path.py`` (one core; the 
 20-25 min, ~5800 rollouts). Writes ``src/bic_ros/config/teacher/reference_path.yaml`` (the shipped one is
 the default run). ``--start FILE`` continues the robust stage from a saved path. ``--profile NAME``
 searches through that simulation profile's arm, scene and hand (its ``fri_sim`` and ``teacher``
-values) and writes ``reference_path_NAME.yaml``.
+values) and writes ``reference_path_NAME.yaml``. ``--free-space`` (issue 19) searches strokes in x, y and z
+(``[duration, dx, dy, dz]``) through the free-space teaching mode (compliant in x too), starting
+from the profile's y-z path with dx = 0, with |(dx, dy)| at the crossing as the base cost, and
+writes ``reference_path_free_space[_NAME].yaml``.
 
 Why through the loop: a hand that merely follows a path that lands when driven exactly does not
 land (feasibility notes, 7-DoF section), and a catch amplifies path errors about 10x. So every
@@ -12,7 +15,7 @@ candidate is *performed* by :func:`~bic_ros.kuka_fri_sim.teacher.demonstrate` (t
 impedance, spring-damper hand with tremor) and judged by the ground truth.
 
 Parameters: five minimum-jerk strokes (duration, dy, dz), 15 numbers, searched in units of
-``SCALE`` around the start guess. Cost of one demonstration (lower is better):
+0.1 (s or m) around the start guess (free space: 20 numbers). Cost of one demonstration (lower is better):
 
 * base: |d| at the first downward rim crossing, else 1 + how far the ball stayed below the rim;
   minus 1 when the ball ends settled in the cup;
@@ -43,7 +46,8 @@ from bic_ros.kuka_fri_sim import BallInCupSim
 from bic_ros.kuka_fri_sim.teacher import TeacherPath, demonstrate
 from bic_ros.learning.trial import node_values
 from bic_ros.params import SCHEMAS
-from bic_ros.params.nodes import hand_model, sim_config
+from bic_ros.params.free_space import free_space_layer, teacher_path_file
+from bic_ros.params.nodes import TEACHER_PATHS_DIR, hand_model, sim_config
 from bic_ros.params.profiles import DEFAULT_PROFILE, load_profile, profile_names
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,8 +59,6 @@ START_STROKES = np.array([
     [0.40, -0.10, 0.18],
     [0.40, -0.04, -0.04],
 ])
-#: Search units per parameter: 0.1 s, 0.1 m, 0.1 m.
-SCALE = np.tile([0.1, 0.1, 0.1], len(START_STROKES))
 MIN_STROKE_TIME = 0.12
 MAX_CUP_SPEED, MAX_CUP_ACCELERATION, MAX_SPEED_RATIO = 2.5, 25.0, 0.95
 MAX_Z_DROP = 0.05
@@ -64,8 +66,8 @@ SOFT_CATCH_WEIGHT = 0.05  # s/m
 SEARCH_SETTLE_TIME = 0.25  # after the 1 s hold: enough to see a settled ball, cheaper than 1 s
 
 
-def to_path(params, meta=None) -> TeacherPath:
-    strokes = np.asarray(params, dtype=float).reshape(-1, 3).copy()
+def to_path(params, meta=None, width=3) -> TeacherPath:
+    strokes = np.asarray(params, dtype=float).reshape(-1, width).copy()
     strokes[:, 0] = np.maximum(strokes[:, 0], 0.05)  # keep the path valid; penalised below
     return TeacherPath(strokes=strokes.tolist(), hold_time=1.0, meta=meta or {})
 
@@ -78,14 +80,16 @@ def motion_figures(result, dt):
             float(np.linalg.norm(acceleration, axis=1).max()))
 
 
-def cost(result, params, sim) -> tuple[float, dict]:
+def cost(result, params, sim, width=3) -> tuple[float, dict]:
     """Cost of one performed demonstration and the figures it was made of (module docstring)."""
     cfg = sim.config
     speed, acceleration = motion_figures(result, cfg.cycle_time)
     height = result.ball_relative_to_rim[:, 2]
     entry_speed = 0.0
     if result.crossing is not None:
-        base = abs(result.crossing.distance)
+        # free space: the miss vector's length; the plane: |dy| (the reward each learns from)
+        base = float(np.hypot(result.crossing.x_distance, result.crossing.distance)) if width == 4 else \
+            abs(result.crossing.distance)
         k = int(np.argmax((height[:-1] > 0) & (height[1:] <= 0)))  # row before the crossing
         entry_speed = (height[k] - height[k + 1]) / cfg.cycle_time
     else:
@@ -97,7 +101,7 @@ def cost(result, params, sim) -> tuple[float, dict]:
         np.maximum(result.reference_positions - hi, 0)
     z_drop = result.positions[0, 2] - MAX_Z_DROP - result.positions[:, 2].min()
     ratio = float(result.peak_joint_speed_ratio.max())
-    durations = np.asarray(params).reshape(-1, 3)[:, 0]
+    durations = np.asarray(params).reshape(-1, width)[:, 0]
     too_short = float(np.maximum(MIN_STROKE_TIME - durations, 0).sum())
     penalty = (SOFT_CATCH_WEIGHT * entry_speed + max(0.0, speed - MAX_CUP_SPEED)
                + 0.1 * max(0.0, acceleration - MAX_CUP_ACCELERATION)
@@ -114,9 +118,12 @@ def cost(result, params, sim) -> tuple[float, dict]:
 class Evaluator:
     """Performs demonstrations, nominal or perturbed, and counts them, under a simulation profile."""
 
-    def __init__(self, ball_noise: float, profile: str = DEFAULT_PROFILE):
+    def __init__(self, ball_noise: float, profile: str = DEFAULT_PROFILE, free_space: bool = False):
         layer = load_profile(profile, SCHEMAS)
-        fri_sim = node_values("fri_sim", layer.get("fri_sim"), {"camera_enabled": False})
+        space = free_space_layer(profile, SCHEMAS) if free_space else {}
+        self.width = 4 if free_space else 3
+        fri_sim = node_values("fri_sim", layer.get("fri_sim"), space.get("fri_sim"),
+                              {"camera_enabled": False, "side_camera": False})
         self.hand_values = node_values("teacher", layer.get("teacher"), {"seed": 0})
         self.nominal_sim = BallInCupSim(sim_config(fri_sim))
         self.noisy_sim = BallInCupSim(sim_config({**fri_sim, "ball_position_noise": ball_noise})) \
@@ -127,9 +134,9 @@ class Evaluator:
         sim = sim or self.nominal_sim
         sim.reset(seed=sim_seed)
         self.count += 1
-        result = demonstrate(sim, to_path(params), hand or hand_model(self.hand_values),
+        result = demonstrate(sim, to_path(params, width=self.width), hand or hand_model(self.hand_values),
                              settle_time=settle_time)
-        return result, *cost(result, params, sim)
+        return result, *cost(result, params, sim, self.width)
 
     def perturbed(self, params, eps, trial_seed, hand_kwargs=None, settle_time=SEARCH_SETTLE_TIME):
         """One trial: scaled stroke parameters, tremor seed and ball offset from ``trial_seed``;
@@ -141,11 +148,12 @@ class Evaluator:
                         settle_time=settle_time)
 
 
-def to_params(z):
-    return START_STROKES.ravel() + SCALE * np.asarray(z)
+def to_params(z, centre=START_STROKES):
+    """Stroke parameters from the search's scaled coordinates around ``centre`` (0.1 s, 0.1 m units)."""
+    return np.ravel(centre) + 0.1 * np.asarray(z)
 
 
-def search(evaluator, objective, x0, sigma, budget, popsize, seed, label, noisy=False):
+def search(evaluator, objective, x0, sigma, budget, popsize, seed, label, noisy=False, centre=START_STROKES):
     """CMA-ES over the scaled parameters; ``objective(params, generation) -> cost``.
 
     Returns the best candidate, or with ``noisy`` the distribution mean: the best of many noisy
@@ -157,7 +165,7 @@ def search(evaluator, objective, x0, sigma, budget, popsize, seed, label, noisy=
     wall, generation = time.perf_counter(), 0
     while not es.stop():
         candidates = es.ask()
-        values = [objective(to_params(z), generation) for z in candidates]
+        values = [objective(to_params(z, centre), generation) for z in candidates]
         es.tell(candidates, values)
         generation += 1
         if generation % 5 == 0 or es.stop():
@@ -176,7 +184,7 @@ def success_rate(evaluator, params, eps, trials, seed, hand_kwargs=None):
     return float(np.mean([o["in_cup"] for o in outcomes])), outcomes
 
 
-def robust_stage(evaluator, args, z1):
+def robust_stage(evaluator, args, z1, centre):
     """Stage 2 from the stage 1 optimum ``z1``: the distribution mean and the last median cost."""
     print(f"stage 2: mean cost over {args.trials} perturbed trials (eps {args.eps:.1%}, tremor "
           f"seeds, ball noise {args.ball_noise * 1e3:.1f} mm), budget {args.robust_evals}")
@@ -188,7 +196,7 @@ def robust_stage(evaluator, args, z1):
 
     budget = max(args.popsize, args.robust_evals // args.trials)
     z2, f2 = search(evaluator, robust, z1, args.robust_sigma, budget, args.popsize,
-                    args.seed + 1, "robust", noisy=True)
+                    args.seed + 1, "robust", noisy=True, centre=centre)
     print(f"stage 2 last generation's median mean cost {f2:+.4f}")
     return z2, f2
 
@@ -210,30 +218,38 @@ def main(argv=None) -> int:
     p.add_argument("--test-trials", type=int, default=40)
     p.add_argument("--profile", default=DEFAULT_PROFILE, choices=profile_names(),
                    help="simulation profile whose arm, scene and hand perform the candidates")
+    p.add_argument("--free-space", action="store_true",
+                   help="strokes in x, y and z through the free-space teaching mode, starting from the "
+                        "profile's y-z path (issue 19)")
     p.add_argument("--out", type=Path,
                    help="default: src/bic_ros/config/teacher/reference_path.yaml (ideal), "
-                        "reference_path_PROFILE.yaml (another profile)")
+                        "reference_path_PROFILE.yaml (another profile), reference_path_free_space*.yaml")
     args = p.parse_args(argv)
-    suffix = "" if args.profile == DEFAULT_PROFILE else f"_{args.profile}"
-    args.out = args.out or ROOT / f"src/bic_ros/config/teacher/reference_path{suffix}.yaml"
+    args.out = args.out or TEACHER_PATHS_DIR / teacher_path_file(args.profile, args.free_space)
     wall = time.perf_counter()
-    evaluator = Evaluator(args.ball_noise, args.profile)
+    evaluator = Evaluator(args.ball_noise, args.profile, args.free_space)
+    width = evaluator.width
+    centre = START_STROKES
+    if args.free_space:  # around the profile's y-z path, x still
+        plane = TeacherPath.load(TEACHER_PATHS_DIR / teacher_path_file(args.profile, False))
+        plane = np.asarray(plane.strokes)
+        centre = np.insert(plane, 1, 0.0, axis=1)
 
     started_from = None
     if args.start is None:
         print(f"stage 1: nominal cost, CMA-ES popsize {args.popsize}, budget {args.nominal_evals}")
-        z1, f1 = search(evaluator, lambda x, g: evaluator.run(x)[1], np.zeros(SCALE.size), 0.5,
-                        args.nominal_evals, args.popsize, args.seed, "nominal")
+        z1, f1 = search(evaluator, lambda x, g: evaluator.run(x)[1], np.zeros(centre.size), 0.5,
+                        args.nominal_evals, args.popsize, args.seed, "nominal", centre=centre)
     else:
         start = TeacherPath.load(args.start)
         started_from = start.meta
-        z1 = (np.ravel(start.strokes) - START_STROKES.ravel()) / SCALE
-        f1 = evaluator.run(to_params(z1))[1]
+        z1 = (np.ravel(start.strokes) - np.ravel(centre)) / 0.1
+        f1 = evaluator.run(to_params(z1, centre))[1]
         print(f"stage 1 skipped: starting from {args.start}")
-    print(f"stage 1 cost {f1:+.4f}: {np.round(to_params(z1).reshape(-1, 3), 3).tolist()}")
+    print(f"stage 1 cost {f1:+.4f}: {np.round(to_params(z1, centre).reshape(-1, width), 3).tolist()}")
 
-    z2, f2 = robust_stage(evaluator, args, z1) if args.robust_evals > 0 else (z1, None)
-    params = to_params(z2)
+    z2, f2 = robust_stage(evaluator, args, z1, centre) if args.robust_evals > 0 else (z1, None)
+    params = to_params(z2, centre)
     print(f"search: {evaluator.count} rollouts, {time.perf_counter() - wall:.0f} s")
 
     nominal, nominal_cost, figures = evaluator.run(params, settle_time=1.0)
@@ -265,6 +281,7 @@ def main(argv=None) -> int:
             f", stage 2 mean cost over {args.trials} perturbed trials (eps {args.eps}, "
             f"ball noise {args.ball_noise} m)" if args.robust_evals > 0 else " only (no stage 2)"),
         "profile": args.profile,
+        "free_space": args.free_space,
         "hand": f"the {args.profile} profile's teacher parameters",
         "rollouts": evaluator.count,
         "wall_time_s": round(total_wall, 1),
@@ -285,7 +302,7 @@ def main(argv=None) -> int:
     }
     if started_from is not None:
         meta["started_from"] = started_from
-    path = to_path(np.round(params, 5), meta)
+    path = to_path(np.round(params, 5), meta, width)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     path.save(args.out)
     print(f"wrote {args.out}; {evaluator.count} rollouts in {total_wall:.0f} s")

@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
 """How often the simulated teacher's own demonstration lands the ball, one seed after another.
 
-    python scripts/teacher_landing.py --profile realistic --seeds 20 --out DIR [--path-file FILE]
+    python scripts/teacher_landing.py --profile realistic --seeds 20 --out DIR [--path-file FILE] \
+        [--free-space]
 
 Writes ``NAME.csv`` and ``NAME.md`` into ``--out`` (NAME: ``landing_PROFILE``, or ``--name``):
 per seed whether the ball landed, the miss at the rim crossing, the peak joint speed, the largest
 following error and any safety stop (:mod:`bic_ros.experiments.teacher_landing`). ``--path-file``
-replaces the profile's reference path (relative: from ``bic_ros/config/teacher/``).
+replaces the profile's reference path (relative: from ``bic_ros/config/teacher/``); ``--free-space``
+demonstrates in free space (the teaching mode compliant in x too, the profile's 3-D path).
 """
 
 from __future__ import annotations
@@ -27,12 +29,13 @@ def main(argv=None) -> int:
     p.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--path-file", help="reference path instead of the profile's teacher.path_file")
+    p.add_argument("--free-space", action="store_true", help="demonstrate in free space (issue 19)")
     p.add_argument("--name", help="output file name without extension; default landing_PROFILE")
     args = p.parse_args(argv)
     if args.seeds < 1:
         p.error("--seeds must be >= 1")
     try:
-        rows = teacher_landings(args.profile, range(args.seeds), args.path_file)
+        rows = teacher_landings(args.profile, range(args.seeds), args.path_file, args.free_space)
     except (ParameterError, ValueError, OSError) as err:
         print(f"teacher_landing: {err}", file=sys.stderr)
         return exit_codes.BAD_INPUT

@@ -15,6 +15,7 @@ from bic_ros.demo_bag import (POSE_TOPIC, POSE_TYPE, BagTopic, DemoBagError, Dem
 TS = get_typestore(Stores.ROS2_JAZZY)
 SHIPPED = Path(__file__).resolve().parents[1] / "data" / "demos" / "teacher_demo"
 SHIPPED_REALISTIC = SHIPPED.with_name("teacher_demo_realistic")  # the realistic profile's teacher
+SHIPPED_FREE_SPACE = SHIPPED.with_name("teacher_demo_free_space_realistic")  # in free space (issue 19)
 # what fri_sim's reliable publishers offer, as discovery reports it (rmw_fastrtps: history unknown)
 INFINITE = {"sec": 9223372036, "nsec": 854775807}
 OFFERED = {"history": "unknown", "depth": 0, "reliability": "reliable", "durability": "volatile",
@@ -232,7 +233,19 @@ def test_the_realistic_bag_gives_the_arrays_it_was_recorded_with_and_differs_fro
     assert abs(demo.rate_hz - 100.0) < 1e-6
 
 
-@pytest.mark.parametrize("bag", [SHIPPED, SHIPPED_REALISTIC], ids=["ideal", "realistic"])
+# the same for data/demos/teacher_demo_free_space_realistic (issue 19), recorded with the free-space work
+SHIPPED_FREE_SPACE_DEMO_SHA256 = "fe7a0ed625fe004f8e566614ae601777060ceb8f4ae0728d0c1055e1102ae3c0"
+
+
+def test_the_free_space_bag_moves_the_cup_in_x_too():
+    demo = load_demo(SHIPPED_FREE_SPACE)
+    assert demo_digest(demo) == SHIPPED_FREE_SPACE_DEMO_SHA256 and demo.t.shape == (427,)
+    plane = load_demo(SHIPPED_REALISTIC)
+    assert np.ptp(demo.position[:, 0]) > 0.1 > 5 * np.ptp(plane.position[:, 0])  # x free, x held
+
+
+@pytest.mark.parametrize("bag", [SHIPPED, SHIPPED_REALISTIC, SHIPPED_FREE_SPACE],
+                         ids=["ideal", "realistic", "free_space"])
 def test_shipped_bag_is_what_a_fresh_recording_writes(bag):
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["relative_file_paths"] == [f"{bag.name}_0.mcap"] and meta["ros_distro"] == "jazzy"

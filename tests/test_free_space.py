@@ -1,9 +1,6 @@
 """Free space (issue 19): the second Kinect in the simulator and the fri_sim node, the fused vision
 end to end on rendered frames and over topics, and the one-camera graph unchanged."""
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import mujoco
@@ -15,8 +12,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
 
-from bic_ros import exit_codes
-from bic_ros.experiments.free_space_tosses import Toss, camera_view, measure_fused, render_toss, undisturbed
+from bic_ros.experiments.free_space_tosses import Toss, measure_fused, render_toss, undisturbed
+from bic_ros.learning.inprocess import camera_view
 from bic_ros.kuka_fri_sim.camera import SIDE_KINECT
 from bic_ros.kuka_fri_sim.model import build_mjcf
 from bic_ros.kuka_fri_sim.sim import BallInCupSim, SimConfig
@@ -193,13 +190,21 @@ def test_the_fused_vision_node_measures_the_toss_from_both_namespaces(toss, ros_
     assert misses[0].header.frame_id == "world"
 
 
-def test_bringup_free_space_refuses_the_ground_truth_reward_in_one_line():
-    result = subprocess.run([sys.executable, "scripts/bringup.py", "--headless", "--free-space", "--reward",
-                             "ground_truth"], cwd=REPO, env={**os.environ, "PYTHONUNBUFFERED": "1"},
-                            capture_output=True, text=True, timeout=60)
-    errors = result.stderr.strip().splitlines()
-    assert result.returncode == exit_codes.BAD_INPUT and len(errors) == 1, result.stderr
-    assert "--free-space" in errors[0] and "started" not in result.stdout
+def test_bringup_free_space_gives_every_node_its_free_space_values_over_the_profile_and_under_set():
+    from bic_ros.bringup import parse_args, profiled_parameters
+    from bic_ros.params import CONFIG_DIR, SCHEMAS, load_config_dir
+
+    args = parse_args(["--free-space", "--profile", "realistic"])
+    configured = profiled_parameters(load_config_dir(CONFIG_DIR, SCHEMAS), args.profile, args.free_space)
+    logic, fri_sim = configured["logic"], configured["fri_sim"]
+    assert list(logic["perturbed_dofs"]) == ["x", "y", "z"] and logic["miss_axes"] == "xy"
+    assert fri_sim["side_camera"] and list(fri_sim["teaching_stiffness"][:3]) == [0, 0, 0]
+    assert configured["fri_sim"]["ball_restitution"] == 0.5  # the profile's values stay
+    assert configured["vision"]["fused"] and configured["vision"]["estimate_radii"]
+    assert configured["teacher"]["path_file"] == "reference_path_free_space_realistic.yaml"
+    plane = profiled_parameters(load_config_dir(CONFIG_DIR, SCHEMAS), "realistic")
+    assert "miss_axes" not in plane["logic"]
+    assert plane["teacher"]["path_file"] == "reference_path_realistic.yaml"
 
 
 def test_the_one_camera_vision_node_reads_and_writes_only_todays_topics(ros_context, executor, make_node,

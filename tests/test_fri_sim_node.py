@@ -81,6 +81,38 @@ def test_a_remote_that_stops_answering_is_lost_without_simulating_a_cycle(ros_co
     assert sim.sim.time - t_stop <= 0.01 + 1e-9  # at most the cycle already answered ran
 
 
+def test_a_hand_that_joins_after_the_awaited_measurement_gets_it_again_when_the_wait_times_out(
+        ros_context, executor, make_node, spin_until):
+    """The race of a recording (seen: bringup's 9th demonstration hung for good): the teacher's wrench
+    publisher is known, so in teaching mode the simulator awaits its answer to the last measurement,
+    but its pose subscription matched after that measurement went out. After ``lock_step_timeout``
+    the measurement is offered again (same stamp, no cycle simulated); the late hand answers it and
+    the simulation goes on."""
+    from geometry_msgs.msg import WrenchStamped
+
+    from bic_ros.nodes.fri_sim_node import RELIABLE
+
+    sim = make_sim(ros_context, executor, lock_step=True, lock_step_timeout=0.3)
+    caller = make_node("caller")
+    call(caller, spin_until, Trigger, "/fri/move_to_start")
+    hand = make_node("hand")
+    wrenches = hand.create_publisher(WrenchStamped, "/teacher/hand_wrench", RELIABLE)
+    spin_until(lambda: sim.count_publishers("/teacher/hand_wrench") > 0, what="the hand's publisher")
+    assert call(caller, spin_until, SetBool, "/fri/teaching_mode", SetBool.Request(data=True)).success
+    t_teach, stamps = sim.sim.time, []
+
+    def answer(msg):
+        stamps.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
+        out = WrenchStamped()
+        out.header.stamp = msg.header.stamp
+        wrenches.publish(out)
+
+    hand.create_subscription(PoseStamped, "/fri/tcp_pose", answer, RELIABLE)  # joins too late
+    spin_until(lambda: len(stamps) >= 5, timeout=10, what="the late hand answering cycles")
+    assert stamps[0] == round(t_teach * 1e9) and np.all(np.diff(stamps[:5]) == 10_000_000)
+    assert sim.sim.time > t_teach
+
+
 def test_nan_and_out_of_workspace_commands_are_rejected_and_the_pose_held(ros_context, executor, make_node,
                                                                           spin_until):
     sim = make_sim(ros_context, executor, lock_step=True, idle_realtime_factor=20.0)

@@ -143,8 +143,13 @@ def test_recording_is_100_hz_in_the_y_z_plane(shipped_demos):
 
 # sha256 of demonstrate()'s arrays (times, positions, quaternions, hand wrenches, ball) for the ideal
 # profile's sim and hand with seed 0 and the shipped path, computed with the hand model of 234c2e0
-# (before the delayed loop and the band-limited tremor existed)
-IDEAL_DEMONSTRATION_SHA256 = "afebfc63012950c3dd6dd44715de23f59d794f830ff72506892938e786fcabc6"
+# (before the delayed loop and the band-limited tremor existed), on the host it was recorded on; and
+# the same demonstration on a host whose floating point ends in other last bits (an AMD EPYC with AVX2
+# and FMA, a fresh install of the pinned dependencies, where b3a0930 itself computes it: the arrays
+# agree to ~1e-15, e.g. the rim crossing 0.0088517796564133 and 0.008851779656411986 m). A third digest
+# means another host, or a change to the ideal hand.
+IDEAL_DEMONSTRATION_SHA256 = {"afebfc63012950c3dd6dd44715de23f59d794f830ff72506892938e786fcabc6",
+                              "c10a28b613e4a46bdeb45fe7a7ea09ff21f2783ebad644ebf4cb096d311fd9b5"}
 
 
 def test_the_ideal_profiles_demonstration_is_bit_for_bit_the_one_before_the_human_hand():
@@ -157,7 +162,7 @@ def test_the_ideal_profiles_demonstration_is_bit_for_bit_the_one_before_the_huma
     for array in (result.times, result.positions, result.quaternions_xyzw, result.hand_wrenches,
                   result.ball_relative_to_rim):
         digest.update(np.ascontiguousarray(array).tobytes())
-    assert digest.hexdigest() == IDEAL_DEMONSTRATION_SHA256 and result.ball_in_cup
+    assert digest.hexdigest() in IDEAL_DEMONSTRATION_SHA256 and result.ball_in_cup
 
 
 def test_a_band_tremor_has_its_std_and_the_autocorrelation_and_band_power_of_its_closed_form():

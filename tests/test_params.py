@@ -39,7 +39,7 @@ def test_an_int_for_a_double_is_converted_and_ints_stay_ints():
     ("fri_sim.damping=[0.7, 0.7, 0.7, 0.7, 0.7, .nan]", r"not a finite number"),
     ("fri_sim.stiffness=5000", r"expected a double array"),
     ("power.noise=corelated", r"one of correlated, diagonal \(did you mean correlated\?\)"),
-    ("logic.perturbed_dofs=[x]", r"each one of y, z"),
+    ("logic.perturbed_dofs=[w]", r"each one of x, y, z"),
     ("logic.n_kernel=40", r"logic has no parameter 'n_kernel' \(did you mean n_kernels\?\)"),
     ("logik.n_kernels=40", r"there is no node 'logik' \(did you mean logic\?\)"),
     ("logic.n_kernels", r"--set wants NODE\.PARAM=VALUE"),

@@ -32,6 +32,7 @@ from pathlib import Path
 from bic_ros import exit_codes
 from bic_ros.learning.journal import EARLIER_DEFAULTS, JournalError, read_trial
 from bic_ros.params import CONFIG_DIR, SCHEMAS, ParameterError, load_config_dir, parse_set
+from bic_ros.params.free_space import with_free_space
 from bic_ros.params.profiles import DEFAULT_PROFILE, profile_names, with_profile
 from bic_ros.terminal_display import ConciseDisplay
 from bic_ros.ros_env import (MAX_SAFE_DOMAIN_ID, apply_ros_defaults, bic_ros_home, remove_stale_shm_segments,
@@ -119,9 +120,10 @@ def parse_args(argv=None):
     p.add_argument("--foxglove-mcap", action="store_true",
                    help="the bridge also writes its channels to <run dir>/foxglove.mcap")
     p.add_argument("--free-space", action="store_true",
-                   help="a second Kinect perpendicular to the first (/camera_side/*) and the vision node "
-                        "fusing both into 3-D: the miss vector (dx, dy) on /vision/miss_vector (issue 19; "
-                        "the reward still reads dy)")
+                   help="learn in free space (issue 19): a teaching mode compliant in x too and the "
+                        "teacher's 3-D path, x, y and z DMPs perturbed, the reward exp(-alpha (dx^2 + dy^2)) "
+                        "from a second Kinect (/camera_side/*) fused with the first (/vision/miss_vector); "
+                        "bic_ros/params/free_space.py")
     p.add_argument("--profile", choices=profile_names(),
                    help="simulation profile: ideal (default) or realistic (the testbed's imperfections, "
                         "docs/realistic_profile.md); --set still wins over it")
@@ -202,10 +204,12 @@ def checked_parameters(args) -> tuple[dict, dict]:
     return configured, overrides
 
 
-def profiled_parameters(configured: dict, profile: str) -> dict:
-    """The params files' values per node with the profile's laid over them (``--set`` wins over both)."""
+def profiled_parameters(configured: dict, profile: str, free_space: bool = False) -> dict:
+    """The params files' values per node with the profile's and (``--free-space``) the free-space layer
+    laid over them (``--set`` wins over all)."""
     try:
-        return with_profile(configured, profile, SCHEMAS)
+        configured = with_profile(configured, profile, SCHEMAS)
+        return with_free_space(configured, profile, SCHEMAS) if free_space else configured
     except ParameterError as err:
         raise BringupError(exit_codes.BAD_INPUT, f"bringup: {err}") from None
 
@@ -367,9 +371,6 @@ def check_inputs(args, overrides: dict[str, dict]) -> dict:
     if args.run_dir and (args.run_dir / "trial.json").exists():
         raise BringupError(exit_codes.BAD_INPUT, f"bringup: {args.run_dir} already holds a trial; "
                                                  f"continue it with --resume {args.run_dir}")
-    if args.free_space and args.reward == "ground_truth":
-        raise BringupError(exit_codes.BAD_INPUT, "bringup: --free-space measures the miss with two cameras; "
-                                                 "it needs the vision reward, not --reward ground_truth")
     if args.robot == "external" and args.reward == "ground_truth":
         raise BringupError(exit_codes.BAD_INPUT,
                            "bringup: --reward ground_truth needs the simulator's ground truth; "
@@ -385,10 +386,9 @@ def run_graph(graph: Graph, run_dir: Path, resumed: dict) -> int:
     args = graph.args
     viewer = not args.headless and bool(os.environ.get("DISPLAY"))
     camera = args.reward == "vision" or args.foxglove  # the bridge shows the Kinect image
-    side = {"side_camera": True} if args.free_space else {}  # the default graph's parameters unchanged
     if args.robot == "sim":
         graph.start("fri_sim", on_exit="shutdown", lock_step=not args.realtime, seed=args.seed,
-                    camera_enabled=camera and not args.record_only, viewer=viewer, **side)
+                    camera_enabled=camera and not args.record_only, viewer=viewer)
     if args.foxglove:
         start_bridge(graph, run_dir)
     if args.robot == "sim" and (args.record_only or not (args.demo or args.resume)):
@@ -399,12 +399,11 @@ def run_graph(graph: Graph, run_dir: Path, resumed: dict) -> int:
         # the camera is only needed from here on: restart the simulator with it
         graph.procs.stop("fri_sim")
         graph.start("fri_sim", on_exit="shutdown", lock_step=not args.realtime, seed=args.seed,
-                    camera_enabled=camera, viewer=viewer, **side)
+                    camera_enabled=camera, viewer=viewer)
     else:
         bag = args.demo
     if args.reward == "vision":  # the bridge forwards the detector's overlay
-        graph.start("vision", **({"publish_debug_image": True} if args.foxglove else {}),
-                    **({"fused": True} if args.free_space else {}))
+        graph.start("vision", **({"publish_debug_image": True} if args.foxglove else {}))
     graph.start("power", state_file=str(run_dir / "power_state.npz"), seed=args.seed)
     logic_params = dict(resumed, run_dir=str(run_dir), max_rollouts=args.rollouts, seed=args.seed,
                         reward_source=args.reward, resume=bool(args.resume), profile=args.profile)
@@ -562,7 +561,7 @@ def main(argv=None) -> int:
     try:
         configured, overrides = checked_parameters(args)
         resumed = check_inputs(args, overrides)
-        configured = profiled_parameters(configured, args.profile)
+        configured = profiled_parameters(configured, args.profile, args.free_space)
         apply_ros_defaults()
         stale = remove_stale_shm_segments()
         if stale:

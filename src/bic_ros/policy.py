@@ -1,10 +1,13 @@
 """The ball-in-a-cup policy of the thesis (section 6.1): DMPs learned from one demonstration.
 
-The commanded x stays constant (the motion is planar); y and z each have a discrete DMP whose
-weights are the policy parameters θ that PoWER perturbs (55 kernels each, 110 parameters); the
-orientation is replayed unperturbed, by default as the thesis' four quaternion-component DMPs
-(renormalised), or held constant. All DMPs share one canonical system (Figure 16): the
-orientation DMP reuses the timing the position DMP found.
+In the thesis' plane-constrained task the commanded x stays constant; y and z each have a discrete
+DMP whose weights are the policy parameters θ that PoWER perturbs (55 kernels each, 110
+parameters). In free space (issue 19, the thesis' future work, ch. 7) x has a DMP of its own too,
+learned from the demonstration's x and perturbed with y and z (165 parameters). The orientation
+is replayed unperturbed, by default as the thesis' four quaternion-component DMPs (renormalised),
+or held constant. All DMPs share one canonical system (Figure 16): the x and orientation DMPs
+reuse the timing the y-z DMP found, so the plane-constrained policy is the same whether or not an
+x DMP exists.
 """
 
 from __future__ import annotations
@@ -18,7 +21,9 @@ from bic_ros.dmp.discrete import DiscreteDMP
 from bic_ros.dmp.quaternion import orientation_from_components
 from bic_ros.dmp.rotations import make_continuous, normalize
 
-POSITION_DOFS = ("y", "z")
+POSITION_DOFS = ("x", "y", "z")
+#: The thesis' policy: y and z perturbed, x constant (section 6.1).
+PLANE_DOFS = ("y", "z")
 ORIENTATIONS = ("components", "constant")
 
 
@@ -40,8 +45,9 @@ class BallInCupPolicy:
         The demonstrated TCP trajectory (e.g. from :func:`bic_ros.demo_bag.load_demo`).
     n_kernels, alpha_z, alpha_x, width_scale :
         DMP meta-parameters (:class:`bic_ros.dmp.DiscreteDMP`).
-    perturbed : sequence of {"y", "z"}
-        DoFs whose weights form θ (thesis: both).
+    perturbed : sequence of {"x", "y", "z"}
+        DoFs whose weights form θ, in this order (thesis: y and z; free space: x, y and z). x is
+        commanded constant unless it is perturbed.
     orientation : {"components", "constant"}
         How the orientation is commanded.
 
@@ -53,7 +59,7 @@ class BallInCupPolicy:
     """
 
     def __init__(self, demo: Demo, n_kernels: int = 55, alpha_z: float = 25.0, alpha_x: float | None = None,
-                 width_scale: float | None = None, perturbed=POSITION_DOFS, orientation: str = "components"):
+                 width_scale: float | None = None, perturbed=PLANE_DOFS, orientation: str = "components"):
         perturbed = tuple(perturbed)
         unknown = any(d not in POSITION_DOFS for d in perturbed)
         if not perturbed or unknown or len(set(perturbed)) != len(perturbed):
@@ -76,8 +82,16 @@ class BallInCupPolicy:
         self.start_quaternion = quats[min(start, len(demo.t) - 1)]
         self.orientation_dmp = DiscreteDMP(4, **options).fit(demo.t, quats, timing=timing) \
             if orientation == "components" else None
+        # x only gets a DMP when it is learned: the y-z DMP (and so the thesis' policy) is fitted alone
+        self.x_dmp = DiscreteDMP(1, **options).fit(demo.t, demo.position[:, :1], timing=timing) \
+            if "x" in perturbed else None
         self.perturbed = perturbed
-        self._rows = [POSITION_DOFS.index(d) for d in perturbed]
+
+    def _dof_weights(self, dof: str) -> np.ndarray:
+        """The learned weights of one DoF, (n_kernels,) (a view into its DMP)."""
+        if dof == "x":
+            return self.x_dmp.weights[0]
+        return self.position_dmp.weights[PLANE_DOFS.index(dof)]
 
     @property
     def tau(self) -> float:
@@ -90,7 +104,7 @@ class BallInCupPolicy:
     @property
     def weights(self) -> np.ndarray:
         """Learned weights of the perturbed DoFs, (len(perturbed), n_kernels)."""
-        return self.position_dmp.weights[self._rows]
+        return np.stack([self._dof_weights(d) for d in self.perturbed])
 
     @property
     def theta0(self) -> np.ndarray:
@@ -99,15 +113,21 @@ class BallInCupPolicy:
 
     def trajectory(self, theta: np.ndarray | None, cycle_time: float) -> CommandedTrajectory:
         """The commanded poses at the FRI rate for parameters ``theta`` (None: the learned policy)."""
-        weights = self.position_dmp.weights
+        weights = {"x": None if self.x_dmp is None else self.x_dmp.weights, "yz": self.position_dmp.weights}
         if theta is not None:
             theta = np.asarray(theta, dtype=float)
             if theta.shape != self.theta0.shape or not np.all(np.isfinite(theta)):
                 raise ValueError(f"theta must be {self.theta0.size} finite values, got shape {theta.shape}")
-            weights[self._rows] = theta.reshape(len(self._rows), -1)
-        yz = self.position_dmp.rollout(cycle_time, weights=weights)
+            for dof, row in zip(self.perturbed, theta.reshape(len(self.perturbed), -1), strict=True):
+                if dof == "x":
+                    weights["x"] = row[None, :]
+                else:
+                    weights["yz"][PLANE_DOFS.index(dof)] = row
+        yz = self.position_dmp.rollout(cycle_time, weights=weights["yz"])
         n = len(yz.t)
-        positions = np.column_stack([np.full(n, self.x), yz.y])
+        x = np.full(n, self.x) if self.x_dmp is None else \
+            self.x_dmp.rollout(cycle_time, weights=weights["x"], duration=yz.t[-1]).y[:, 0]
+        positions = np.column_stack([x, yz.y])
         if self.orientation_dmp is None:
             quaternions = np.tile(self.start_quaternion, (n, 1))
         else:

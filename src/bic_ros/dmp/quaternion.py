@@ -319,5 +319,11 @@ class QuaternionDMP(DiscreteClock, MovementPrimitive):
         return dict(q0=self._q0, goal=self._goal, scaled_dofs=self._scaled)
 
     def _restore(self, arrays: dict[str, np.ndarray]) -> None:
-        self.q0, self.goal = arrays["q0"], arrays["goal"]
+        # The saved quaternions are unit already: normalising them again (the setters) can move their
+        # last bit (on an AVX2 + FMA host it did), and the loaded DMP would no longer be the saved one.
+        for name in ("q0", "goal"):
+            q = _checks.finite_array(arrays[name], name, (4,))
+            if abs(float(np.linalg.norm(q)) - 1.0) > 1e-9:
+                raise ValueError(f"the saved {name} is not a unit quaternion (norm {np.linalg.norm(q)!r})")
+        self._q0, self._goal = (np.array(arrays[name], dtype=float) for name in ("q0", "goal"))
         self._scaled = arrays["scaled_dofs"].astype(bool)

@@ -18,6 +18,8 @@ A configuration is a YAML mapping::
                                   # inprocess (simulator, render and detector in one process)
     profile: ideal                # optional: simulation profile (bic_ros/config/profiles; bringup
                                   # --profile), ideal by default; `set` wins over it
+    free_space: false             # optional: learn in free space (bringup --free-space, issue 19:
+                                  # bic_ros/params/free_space.py); `set` wins over it
     set:                          # bringup --set NODE.PARAM=VALUE overrides, checked against the
       logic.initial_rollouts: 11  # declared names, types and ranges (bic_ros.params) at load
     compare_vision:               # optional, in process and vision reward only: a second detector
@@ -52,6 +54,8 @@ SHIPPED = "shipped"
 #: The demonstration each profile's experiments learn from with ``demo: shipped`` (data/demos/README.md):
 #: recorded by the teacher of that profile, so a realistic trial starts from a realistic demonstration.
 SHIPPED_DEMOS = {"ideal": "data/demos/teacher_demo", "realistic": "data/demos/teacher_demo_realistic"}
+#: The same for free space: demonstrated with the teaching mode compliant in x too, along a 3-D path.
+SHIPPED_FREE_SPACE_DEMOS = {"realistic": "data/demos/teacher_demo_free_space_realistic"}
 EXECUTORS = ("graph", "inprocess")
 #: Parameters the runner or bringup sets per trial, and the config key that controls each.
 RESERVED = {"logic.seed": "seeds", "logic.run_dir": "the runner", "logic.max_rollouts": "rollouts",
@@ -61,7 +65,7 @@ RESERVED = {"logic.seed": "seeds", "logic.run_dir": "the runner", "logic.max_rol
             # trials run unattended in simulation: nobody answers an operator prompt
             "logic.scene": "the runner", "fri_sim.scene_services": "the runner", "logic.profile": "profile"}
 KEYS = {"name", "case", "baseline", "description", "trials", "first_seed", "seeds", "rollouts", "reward",
-        "demo", "trial_timeout", "set", "executor", "profile", "compare_vision"}
+        "demo", "trial_timeout", "set", "executor", "profile", "compare_vision", "free_space"}
 NOT_INHERITED = {"name", "case", "baseline", "description", "extends"}
 _NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 #: Wall time allowed per rollout when no trial_timeout is given, s (generous: a shared machine).
@@ -90,6 +94,7 @@ class ExperimentConfig:
     executor: str = "graph"
     profile: str = DEFAULT_PROFILE
     compare_vision: dict = field(default_factory=dict)
+    free_space: bool = False
 
     def __post_init__(self) -> None:
         if self.compare_vision and (self.executor != "inprocess" or self.reward != "vision"):
@@ -107,8 +112,11 @@ class ExperimentConfig:
 
     def set_arguments(self) -> list[str]:
         """The profile and the overrides as bringup (and worker) arguments:
-        ``["--profile", "realistic", "--set", "logic.n_best=8", ...]`` (no ``--profile`` for ideal)."""
+        ``["--profile", "realistic", "--free-space", "--set", "logic.n_best=8", ...]`` (no ``--profile``
+        for ideal, no ``--free-space`` in the plane)."""
         args = [] if self.profile == DEFAULT_PROFILE else ["--profile", self.profile]
+        if self.free_space:
+            args.append("--free-space")
         for key, value in self.overrides.items():
             args += ["--set", f"{key}={json.dumps(value)}"]
         return args
@@ -241,13 +249,17 @@ def parse_config(raw, source: str = "config") -> ExperimentConfig:
     if profile not in profile_names():
         raise ConfigError(f"{source}: profile must be one of {list(profile_names())}, got {profile!r}"
                           f"{closest(str(profile), profile_names())}")
+    free_space = raw.get("free_space", False)
+    if not isinstance(free_space, bool):
+        raise ConfigError(f"{source}: free_space must be true or false, got {free_space!r}")
     return ExperimentConfig(name=name, seeds=seeds, rollouts=rollouts, reward=reward, demo=demo,
                             compare_vision=_compare_vision(raw.get("compare_vision"), source),
                             overrides=overrides, case=None if case is None else str(case),
                             baseline=None if raw.get("baseline") is None else str(raw["baseline"]),
                             description=str(raw.get("description", "")).strip(),
                             trial_timeout=None if timeout is None else float(timeout),
-                            executor=_executor(raw.get("executor", "graph"), source), profile=profile)
+                            executor=_executor(raw.get("executor", "graph"), source), profile=profile,
+                            free_space=free_space)
 
 
 def read_raw(path, _seen=()) -> dict:
@@ -283,16 +295,18 @@ def load_config(path) -> ExperimentConfig:
     return parse_config(read_raw(path), str(path))
 
 
-def resolve_demo(demo: str, repo: Path, profile: str = DEFAULT_PROFILE) -> Path | str:
-    """``record``/``synthetic`` as they are; ``shipped`` the bag of :data:`SHIPPED_DEMOS` for
-    ``profile``; a bag path made absolute against the repository."""
+def resolve_demo(demo: str, repo: Path, profile: str = DEFAULT_PROFILE, free_space: bool = False
+                 ) -> Path | str:
+    """``record``/``synthetic`` as they are; ``shipped`` the bag of :data:`SHIPPED_DEMOS` (free space:
+    :data:`SHIPPED_FREE_SPACE_DEMOS`) for ``profile``; a bag path made absolute against the repository."""
     if demo in DEMO_MODES:
         return demo
     if demo == SHIPPED:
-        if profile not in SHIPPED_DEMOS:
-            raise ConfigError(f"no demonstration is shipped for profile {profile!r} (shipped: "
-                              f"{', '.join(SHIPPED_DEMOS)}); give a bag path or 'record'")
-        demo = SHIPPED_DEMOS[profile]
+        shipped = SHIPPED_FREE_SPACE_DEMOS if free_space else SHIPPED_DEMOS
+        if profile not in shipped:
+            raise ConfigError(f"no {'free-space ' if free_space else ''}demonstration is shipped for profile "
+                              f"{profile!r} (shipped: {', '.join(shipped)}); give a bag path or 'record'")
+        demo = shipped[profile]
     path = Path(demo).expanduser()
     path = path if path.is_absolute() else repo / path
     if not path.exists():

@@ -18,10 +18,10 @@ import numpy as np
 
 from bic_ros.kuka_fri_sim.camera import KinectSpec
 from bic_ros.kuka_fri_sim.sim import BallInCupSim
-from bic_ros.vision.camera import CameraIntrinsics
+from bic_ros.learning.inprocess import camera_view
 from bic_ros.vision.detector import DetectorParams
 from bic_ros.vision.fused_episode import FusedVisionEpisode
-from bic_ros.vision.fusion import CameraPose, FusionParams
+from bic_ros.vision.fusion import FusionParams
 
 GRAVITY = 9.81
 #: Above this distance from the string's anchor the string could go taut: no free flight (string
@@ -101,12 +101,6 @@ def undisturbed(toss: Toss, truth: tuple | None, tolerance_m: float = 0.002) -> 
     time, _, dy = truth
     fall_time = tolerance_m / math.sqrt(2 * GRAVITY * toss.drop_height)
     return abs(dy - toss.miss[1]) <= tolerance_m and abs(time - toss.crossing_time) <= max(fall_time, 0.001)
-
-
-def camera_view(spec: KinectSpec) -> tuple[CameraIntrinsics, CameraPose]:
-    """A simulated Kinect's calibration: intrinsics and extrinsics (exact: the simulator's own)."""
-    return (CameraIntrinsics.from_camera_info(spec.intrinsics, spec.width, spec.height),
-            CameraPose(spec.world_to_optical, np.asarray(spec.position, dtype=float)))
 
 
 def measure_fused(frames: dict[str, Frames], specs: tuple[KinectSpec, KinectSpec],

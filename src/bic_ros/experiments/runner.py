@@ -184,20 +184,21 @@ def fmt_duration(seconds: float | None) -> str:
     return f"{seconds // 3600:d}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
 
 
-def record_command(bag_dir: Path, profile: str) -> list[str]:
-    """``bringup --record-only`` recording into ``bag_dir`` under simulation ``profile``."""
+def record_command(bag_dir: Path, profile: str, free_space: bool = False) -> list[str]:
+    """``bringup --record-only`` recording into ``bag_dir`` under simulation ``profile`` (in free space:
+    along the teacher's 3-D path)."""
     return ["timeout", "-k", str(KILL_AFTER), str(RECORD_TIMEOUT), sys.executable, "-u", str(BRINGUP),
-            "--headless", "--record-only", "--profile", profile,
+            "--headless", "--record-only", "--profile", profile, *(["--free-space"] if free_space else []),
             "--set", f"recorder.bag_dir={json.dumps(str(bag_dir))}"]
 
 
-def record_demo(bag_dir: Path, domain_id: int, profile: str) -> Path:
+def record_demo(bag_dir: Path, domain_id: int, profile: str, free_space: bool = False) -> Path:
     """Record one demonstration with the simulated teacher under the experiment's ``profile``."""
     bag_dir.mkdir(parents=True, exist_ok=True)
     log_path = bag_dir / "record.log"
     token = uuid.uuid4().hex
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1", **{TOKEN_VARIABLE: token})
-    cmd = record_command(bag_dir, profile)
+    cmd = record_command(bag_dir, profile, free_space)
     print(f"[experiment] recording the demonstration (log: {log_path})", file=sys.stderr, flush=True)
     try:
         with open(log_path, "w") as log:
@@ -217,13 +218,13 @@ def prepare_demo(experiment: Experiment, config: ExperimentConfig, domain_id: in
     stored = experiment.meta.get("demo_bag")
     if stored and Path(stored).exists():
         return Path(stored)
-    demo = resolve_demo(config.demo, REPO, config.profile)
+    demo = resolve_demo(config.demo, REPO, config.profile, config.free_space)
     if demo == "synthetic":
         from bic_ros.experiments.synthetic_demo import write_swing_demo
         target = experiment.path / "demo" / "synthetic_swing"
         bag = target if target.exists() else write_swing_demo(target)
     elif demo == "record":
-        bag = record_demo(experiment.path / "demo", domain_id, config.profile)
+        bag = record_demo(experiment.path / "demo", domain_id, config.profile, config.free_space)
     else:
         bag = demo
     experiment.meta["demo_bag"] = str(bag)

@@ -25,6 +25,7 @@ from bic_ros.kuka_fri_sim.teacher import TeacherPath, TeachingResult, demonstrat
 from bic_ros.learning.trial import node_values
 from bic_ros.params import SCHEMAS
 from bic_ros.params.nodes import hand_model, reference_path_file, sim_config
+from bic_ros.params.free_space import with_free_space
 from bic_ros.params.profiles import load_profile
 
 
@@ -40,38 +41,46 @@ class Landing:
     seed: int
     landed: bool
     crossing_miss: float | None
+    crossing_miss_x: float | None
     peak_speed_ratio: float
     max_following_error: float
     safety_stop: str | None
 
 
-def profile_teacher(profile: str, seed: int) -> tuple[BallInCupSim, dict]:
-    """The simulator and the teacher's parameter values of ``profile`` for ``seed``."""
+def profile_teacher(profile: str, seed: int, free_space: bool = False) -> tuple[BallInCupSim, dict]:
+    """The simulator and the teacher's parameter values of ``profile`` (in free space: with the
+    free-space layer, its teaching mode and 3-D path) for ``seed``."""
     layer = load_profile(profile, SCHEMAS)  # ParameterError names an unknown profile
-    fri_sim = node_values("fri_sim", layer.get("fri_sim"), {"seed": seed, "camera_enabled": False})
+    if free_space:
+        layer = with_free_space(layer, profile, SCHEMAS)
+    fri_sim = node_values("fri_sim", layer.get("fri_sim"), {"seed": seed, "camera_enabled": False,
+                                                            "side_camera": False})
     return BallInCupSim(sim_config(fri_sim)), node_values("teacher", layer.get("teacher"), {"seed": seed})
 
 
-def landing(seed: int, result: TeachingResult) -> Landing:
-    """The row of one demonstration."""
+def landing(seed: int, result: TeachingResult, axes: tuple[int, ...] = (1, 2)) -> Landing:
+    """The row of one demonstration along a path moving ``axes`` (the following error's)."""
+    crossing = result.crossing
     return Landing(seed=seed, landed=bool(result.ball_in_cup),
-                   crossing_miss=None if result.crossing is None else float(result.crossing.distance),
+                   crossing_miss=None if crossing is None else float(crossing.distance),
+                   crossing_miss_x=None if crossing is None else float(crossing.x_distance),
                    peak_speed_ratio=float(result.peak_joint_speed_ratio.max()),
-                   max_following_error=float(np.abs(result.following_error[:, 1:]).max()),
+                   max_following_error=float(np.abs(result.following_error[:, list(axes)]).max()),
                    safety_stop=result.safety_stop)
 
 
-def teacher_landings(profile: str, seeds: Iterable[int], path_file: str | None = None) -> list[Landing]:
-    """One demonstration per seed under ``profile`` (module docstring); ``path_file`` replaces the
-    profile's ``teacher.path_file``."""
+def teacher_landings(profile: str, seeds: Iterable[int], path_file: str | None = None,
+                     free_space: bool = False) -> list[Landing]:
+    """One demonstration per seed under ``profile`` (module docstring), in free space with
+    ``free_space``; ``path_file`` replaces the profile's ``teacher.path_file``."""
     rows = []
     for seed in seeds:
-        sim, teacher = profile_teacher(profile, int(seed))
+        sim, teacher = profile_teacher(profile, int(seed), free_space)
         if path_file is not None:
             teacher["path_file"] = path_file
         path = TeacherPath.load(reference_path_file(teacher))
         rows.append(landing(int(seed), demonstrate(sim, path, hand_model(teacher),
-                                                   settle_time=teacher["settle_time"])))
+                                                   settle_time=teacher["settle_time"]), path.axes))
     return rows
 
 
@@ -85,11 +94,12 @@ def landing_csv(rows: Iterable[Landing]) -> str:
 
 
 def landing_markdown(rows: list[Landing]) -> str:
-    """The table (seed, landed, miss at the crossing in cm, ...) and the landing rate."""
-    lines = ["| seed | landed | miss at the crossing (cm) | peak joint speed / rated | "
-             "max following error (cm) | safety stop |", "|---|---|---|---|---|---|"]
+    """The table (seed, landed, miss at the crossing in y and x in cm, ...) and the landing rate."""
+    lines = ["| seed | landed | miss at the crossing, y (cm) | x (cm) | peak joint speed / rated | "
+             "max following error (cm) | safety stop |", "|---|---|---|---|---|---|---|"]
     for r in rows:
-        miss = "no crossing" if r.crossing_miss is None else f"{100 * r.crossing_miss:+.1f}"
+        miss = "no crossing | –" if r.crossing_miss is None else \
+            f"{100 * r.crossing_miss:+.1f} | {100 * r.crossing_miss_x:+.1f}"
         lines.append(f"| {r.seed} | {'yes' if r.landed else 'no'} | {miss} | {r.peak_speed_ratio:.2f} | "
                      f"{100 * r.max_following_error:.1f} | {r.safety_stop or ''} |")
     landed = sum(r.landed for r in rows)

@@ -66,6 +66,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "its outcome is recorded beside the first (never used for the reward)")
     p.add_argument("--profile", choices=profile_names(), default=DEFAULT_PROFILE,
                    help="simulation profile (bringup's --profile)")
+    p.add_argument("--free-space", action="store_true", help="learn in free space (bringup's --free-space)")
     p.add_argument("--resume", action="store_true", help="continue the trial in --run-dir")
     return p.parse_args(argv)
 
@@ -97,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError(f"--compare-vision takes vision parameters only, got {sorted(compared)}")
         summary = run_inprocess_trial(args.run_dir, args.demo, overrides, seed=args.seed, reward=args.reward,
                                       max_rollouts=args.rollouts, resume=args.resume, profile=args.profile,
-                                      compare_vision=compared.get("vision"), log=_log, on_record=book)
+                                      free_space=args.free_space, compare_vision=compared.get("vision"),
+                                      log=_log, on_record=book)
     except Stopped as stop:
         print(f"[inprocess] {stop}: stopped after {book.rollouts} rollouts; resume the trial to continue",
               flush=True)

@@ -45,6 +45,8 @@ MAX_ROTATIONAL_STIFFNESS = 300.0  # Nm/rad
 FEEDFORWARD_MODES = ("none", "velocity", "full")
 #: Stiffness presets of section 5.5: teaching leaves y and z free (the plane of motion).
 TEACHING_STIFFNESS = (5000.0, 0.0, 0.0, 300.0, 300.0, 300.0)
+#: Free space (issue 19): teaching leaves x, y and z free; the orientation stays held as in 5.5.
+FREE_SPACE_TEACHING_STIFFNESS = (0.0, 0.0, 0.0, 300.0, 300.0, 300.0)
 EXECUTION_STIFFNESS = (5000.0, 5000.0, 5000.0, 300.0, 300.0, 300.0)
 
 

@@ -1,12 +1,14 @@
 """A simulated human teacher for kinesthetic teaching (thesis section 5.5, "Recording Phase").
 
-In teaching mode the arm is compliant in y and z only; the person grabs it and performs the
-motion. Here the person is a hand model: a spring-damper that pulls the TCP towards a reference
+In the thesis' teaching mode the arm is compliant in y and z only; the person grabs it and performs
+the motion. In free space (issue 19) the teaching mode is compliant in x too and the path has x
+strokes. Here the person is a hand model: a spring-damper that pulls the TCP towards a reference
 path, with the imperfections of a real hand (limited stiffness, tremor, reaction delay).
 
-Reference path (:class:`TeacherPath`): a chain of minimum-jerk strokes in the y-z plane,
-relative to the TCP position when the demonstration starts. Stroke ``k`` of duration ``T_k``
-moves by :math:`\\Delta_k = (\\Delta y_k, \\Delta z_k)` and stops:
+Reference path (:class:`TeacherPath`): a chain of minimum-jerk strokes in the y-z plane (or in
+x, y and z), relative to the TCP position when the demonstration starts. Stroke ``k`` of duration
+``T_k`` moves by :math:`\\Delta_k = (\\Delta y_k, \\Delta z_k)` (or
+:math:`(\\Delta x_k, \\Delta y_k, \\Delta z_k)`) and stops:
 
 .. math:: r(t) = v_k + s\\big((t - t_k)/T_k\\big)\\,\\Delta_k,\\qquad t_k \\le t < t_k + T_k,
 
@@ -15,13 +17,14 @@ with the via point :math:`v_k = \\sum_{j<k} \\Delta_j`, the stroke start
 :func:`~bic_ros.kuka_fri_sim.trajectory.minimum_jerk_profile`. After the last stroke the hand
 holds the end point for ``hold_time``.
 
-Hand (:class:`HandModel`), force on the TCP in world y and z:
+Hand (:class:`HandModel`), force on the TCP along the path's axes (world y and z, or x, y and z):
 
 .. math:: F(t) = K\\,e(t) + D\\,\\dot e(t) + K_f\\,e(t - \\tau) + f_{tremor}(t),
           \\qquad e(t) = p_0 + r(t - t_0) - p(t),
 
 with ``p`` the measured TCP position, :math:`\\dot p` its finite difference between calls,
-zero force along x and zero torque. ``K`` and ``D`` are the arm's *intrinsic* impedance (muscle
+zero force along an axis the path does not move (x of a y-z path) and zero torque. ``K`` and ``D``
+are the arm's *intrinsic* impedance (muscle
 and tendon visco-elasticity): it acts on the error at once, without a sensory delay. ``K_f`` is a
 *corrective* stiffness that acts on the error the hand sensed :math:`\\tau` ago (a reflex or
 visuomotor loop), interpolated linearly between the calls' errors (before the first call: the
@@ -69,12 +72,13 @@ from .trajectory import minimum_jerk_profile
 
 @dataclass(frozen=True)
 class TeacherPath:
-    """Minimum-jerk strokes in the y-z plane, relative to the start point (module docstring).
+    """Minimum-jerk strokes in the y-z plane or in free space, relative to the start point (module
+    docstring).
 
     Attributes
     ----------
-    strokes : tuple of (duration_s, dy_m, dz_m)
-        The strokes, in order; each stops at its end point.
+    strokes : tuple of (duration_s, dy_m, dz_m) or of (duration_s, dx_m, dy_m, dz_m)
+        The strokes, in order; each stops at its end point. All have the same form.
     hold_time : float
         Time the hand keeps holding the end point after the last stroke, s.
     meta : dict
@@ -89,10 +93,11 @@ class TeacherPath:
         try:
             strokes = np.asarray(self.strokes, dtype=float)
         except (TypeError, ValueError) as error:
-            raise ValueError(f"strokes must be a list of [duration, dy, dz]: {error}") from None
-        if strokes.ndim != 2 or strokes.shape[1] != 3 or len(strokes) == 0:
-            raise ValueError(f"strokes must be a non-empty list of [duration, dy, dz], got shape "
-                             f"{strokes.shape}")
+            raise ValueError(f"strokes must be a list of [duration, dy, dz] or [duration, dx, dy, dz]: "
+                             f"{error}") from None
+        if strokes.ndim != 2 or strokes.shape[1] not in (3, 4) or len(strokes) == 0:
+            raise ValueError(f"strokes must be a non-empty list of [duration, dy, dz] or [duration, dx, dy, "
+                             f"dz], got shape {strokes.shape}")
         if not np.all(np.isfinite(strokes)):
             raise ValueError("strokes contain NaN or inf")
         if np.any(strokes[:, 0] <= 0):
@@ -105,7 +110,13 @@ class TeacherPath:
         object.__setattr__(self, "hold_time", float(self.hold_time))
         # stroke start times and via points, derived once (the dataclass is frozen)
         object.__setattr__(self, "_starts", np.concatenate(([0.0], np.cumsum(strokes[:, 0]))))
-        object.__setattr__(self, "_via", np.vstack((np.zeros(2), np.cumsum(strokes[:, 1:], 0))))
+        object.__setattr__(self, "_via", np.vstack((np.zeros(strokes.shape[1] - 1),
+                                                    np.cumsum(strokes[:, 1:], 0))))
+
+    @property
+    def axes(self) -> tuple[int, ...]:
+        """The world axes the strokes move along: (1, 2) for y-z strokes, (0, 1, 2) in free space."""
+        return (1, 2) if len(self.strokes[0]) == 3 else (0, 1, 2)
 
     @property
     def stroke_time(self) -> float:
@@ -119,11 +130,11 @@ class TeacherPath:
 
     @property
     def end_offset(self) -> np.ndarray:
-        """(dy, dz) of the end point from the start point, m."""
+        """The end point's offset from the start point along :attr:`axes`, m."""
         return self._via[-1].copy()
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Offset (dy, dz) from the start point and its rate at time ``t`` after the start.
+        """Offset from the start point along :attr:`axes` and its rate at time ``t`` after the start.
 
         Before 0 the reference rests at the start, after the last stroke at the end point.
         """
@@ -131,17 +142,18 @@ class TeacherPath:
         if not np.isfinite(t):
             raise ValueError(f"t must be finite, got {t}")
         k = int(np.searchsorted(self._starts, t, side="right")) - 1
+        n = len(self.axes)
         if k < 0:
-            return np.zeros(2), np.zeros(2)
+            return np.zeros(n), np.zeros(n)
         if k >= len(self.strokes):
-            return self._via[-1].copy(), np.zeros(2)
+            return self._via[-1].copy(), np.zeros(n)
         duration = self.strokes[k][0]
         delta = self._via[k + 1] - self._via[k]
         s, ds, _ = minimum_jerk_profile((t - self._starts[k]) / duration)
         return self._via[k] + s * delta, (ds / duration) * delta
 
     def sample(self, times: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`reference` at each of ``times``: offsets (n, 2) and rates (n, 2)."""
+        """:meth:`reference` at each of ``times``: offsets and rates, (n, len(axes)) each."""
         rows = [self.reference(t) for t in np.asarray(times, dtype=float).ravel()]
         return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
 
@@ -160,7 +172,7 @@ class TeacherPath:
                    meta=dict(values.get("meta") or {}))
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write YAML: strokes (list of [duration, dy, dz]), hold_time, meta."""
+        """Write YAML: strokes (list of [duration, dy, dz] or [duration, dx, dy, dz]), hold_time, meta."""
         Path(path).write_text(yaml.safe_dump(self.to_dict(), sort_keys=False))
 
     @classmethod
@@ -187,7 +199,7 @@ class HandModel:
     damping : float
         D, intrinsic damping (no delay), N s/m.
     tremor_std : float
-        Stationary std of the tremor force per axis (y, z), N.
+        Stationary std of the tremor force per axis of the path (y, z; or x, y, z), N.
     tremor_bandwidth : float
         f_c: the corner frequency of the tremor's low-pass (``tremor_frequency`` 0), else the
         half width of its band around ``tremor_frequency``, Hz.
@@ -246,20 +258,23 @@ class HandModel:
         self._rng = np.random.default_rng(self.seed)
         # the quadrature's own stream: the in-phase force draws the same numbers for any f_0
         self._quadrature_rng = np.random.default_rng(None if self.seed is None else [self.seed, 1])
-        self._tremor = self._rng.normal(0.0, self.tremor_std, 2)  # stationary from the start
-        self._quadrature = self._quadrature_rng.normal(0.0, self.tremor_std, 2)
+        n = len(path.axes)  # a y-z path draws the numbers it always drew
+        self._tremor = self._rng.normal(0.0, self.tremor_std, n)  # stationary from the start
+        self._quadrature = self._quadrature_rng.normal(0.0, self.tremor_std, n)
         self._previous: tuple[float, np.ndarray] | None = None
         self._velocity = np.zeros(3)  # measured, by finite differences between calls
         self._errors: list[tuple[float, np.ndarray]] = []  # (t, e) the corrective loop still needs
 
     def target(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Where the hand aims at time ``t``: position (3,) and velocity (3,), x unchanged."""
+        """Where the hand aims at time ``t``: position (3,) and velocity (3,); an axis the path does
+        not move stays at the start."""
         if self._path is None:
             raise ValueError("HandModel.reset(start_position, t0, path) must be called first")
         offset, rate = self._path.reference(t - self._t0)
         position, velocity = self._start.copy(), np.zeros(3)
-        position[1:] += offset
-        velocity[1:] = rate
+        axes = list(self._path.axes)
+        position[axes] += offset
+        velocity[axes] = rate
         return position, velocity
 
     def wrench(self, t: float, measured_position: ArrayLike) -> np.ndarray:
@@ -278,7 +293,8 @@ class HandModel:
         if self.feedback_stiffness > 0:
             force = force + self.feedback_stiffness * self._delayed_error(t, position - p, dt > 0)
         wrench = np.zeros(6)
-        wrench[1:3] = force[1:] + self._tremor
+        axes = list(self._path.axes)
+        wrench[axes] = force[axes] + self._tremor
         return wrench
 
     def _step_tremor(self, dt: float) -> None:
@@ -288,8 +304,9 @@ class HandModel:
         c, s = np.cos(turn), np.sin(turn)
         f, g = self._tremor, self._quadrature
         kick = self.tremor_std * np.sqrt(1.0 - a * a)
-        self._tremor = a * (c * f - s * g) + kick * self._rng.standard_normal(2)
-        self._quadrature = a * (s * f + c * g) + kick * self._quadrature_rng.standard_normal(2)
+        n = len(f)
+        self._tremor = a * (c * f - s * g) + kick * self._rng.standard_normal(n)
+        self._quadrature = a * (s * f + c * g) + kick * self._quadrature_rng.standard_normal(n)
 
     def _delayed_error(self, t: float, error: np.ndarray, new_stamp: bool) -> np.ndarray:
         """The error e(t - tau), linear between the calls' errors; the first error before them."""

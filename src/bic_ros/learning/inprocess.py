@@ -6,6 +6,7 @@ friStart, one commanded pose per measurement as :class:`~bic_ros.nodes.fri_clien
 answers it, friStop, ``/sim/ground_truth``), so a seed gives the graph's rollouts bit for bit
 with the ground-truth reward. Every Kinect frame of the rollout reaches the detector (the graph's
 best-effort image delivery may drop some), so vision-reward results agree in distribution only.
+With ``fused`` (free space, issue 19) both Kinects' frames reach the vision node's fused episode.
 """
 
 from __future__ import annotations
@@ -15,15 +16,25 @@ import time
 import numpy as np
 
 from bic_ros.kuka_fri_sim import BallInCupSim, CartesianCommand, FriState, SimConfig
+from bic_ros.kuka_fri_sim.camera import KinectSpec
 from bic_ros.kuka_fri_sim.sim import stamp_ns  # the stamps the graph's fri_sim node gives
 from bic_ros.learning.executor import Observation, RolloutInterrupted, sample_index, sample_measured
 from bic_ros.vision import CameraIntrinsics, DetectorParams, EpisodeDetector
 from bic_ros.vision.episode import VisionEpisode
+from bic_ros.vision.fused_episode import FusedVisionEpisode
+from bic_ros.vision.fusion import CameraPose
 
 
 def stamp_seconds(ns: int) -> float:
     """The seconds the vision node reads back from such a stamp."""
     return ns // 1_000_000_000 + 1e-9 * (ns % 1_000_000_000)
+
+
+def camera_view(spec: KinectSpec) -> tuple[CameraIntrinsics, CameraPose]:
+    """A simulated Kinect's calibration: intrinsics and extrinsics (exact: the simulator's own, as the
+    fri_sim node publishes them on ``camera_info`` and the latched camera pose)."""
+    return (CameraIntrinsics.from_camera_info(spec.intrinsics.ravel(), spec.width, spec.height),
+            CameraPose(spec.world_to_optical, np.asarray(spec.position, dtype=float)))
 
 
 class InProcessExecutor:
@@ -41,6 +52,8 @@ class InProcessExecutor:
     compared_vision : DetectorParams, optional
         A second detector fed the same frames, for comparing detector settings on identical
         rollouts: its outcome is the vision outcome's ``compared`` entry (never the reward).
+    fused : bool
+        Measure with both Kinects fused (the vision node's ``fused``; needs ``config.side_camera``).
 
     Attributes
     ----------
@@ -50,15 +63,22 @@ class InProcessExecutor:
     """
 
     def __init__(self, config: SimConfig, vision: DetectorParams | None = None,
-                 in_cup_frames: int = 10, compared_vision: DetectorParams | None = None) -> None:
+                 in_cup_frames: int = 10, compared_vision: DetectorParams | None = None,
+                 fused: bool = False) -> None:
         self.sim = BallInCupSim(config)
         self.sim.reset(config.seed)  # as the fri_sim node does at start-up
         self.cycle_time = config.cycle_time
         self._cycle_ns = stamp_ns(config.cycle_time)
-        self.vision: VisionEpisode | None = None
-        self.compared: VisionEpisode | None = None
+        self.vision: VisionEpisode | FusedVisionEpisode | None = None
+        self.compared: VisionEpisode | FusedVisionEpisode | None = None
         self.cpu_time = {"render": 0.0, "detector": 0.0}
-        if config.camera_enabled:
+        if fused and config.camera_enabled:
+            if config.side_camera is None:
+                raise ValueError("fused vision needs the simulator's second Kinect (side_camera)")
+            self.vision = self._fused_episode(config, vision, in_cup_frames)
+            if compared_vision is not None:
+                self.compared = self._fused_episode(config, compared_vision, in_cup_frames)
+        elif config.camera_enabled:
             spec = config.camera
             intrinsics = CameraIntrinsics.from_camera_info(spec.intrinsics.ravel(), spec.width, spec.height)
             self.vision = VisionEpisode(EpisodeDetector(intrinsics, vision or DetectorParams()),
@@ -67,6 +87,17 @@ class InProcessExecutor:
                 self.compared = VisionEpisode(EpisodeDetector(intrinsics, compared_vision), in_cup_frames)
         elif compared_vision is not None:
             raise ValueError("compared_vision needs the simulator's camera (camera_enabled)")
+
+    @staticmethod
+    def _fused_episode(config: SimConfig, params: DetectorParams | None, in_cup_frames: int
+                       ) -> FusedVisionEpisode:
+        episode = FusedVisionEpisode(config.camera.name, config.side_camera.name, params,
+                                     in_cup_frames=in_cup_frames)
+        for spec in config.cameras:
+            intrinsics, pose = camera_view(spec)
+            episode.set_intrinsics(spec.name, intrinsics)
+            episode.set_pose(spec.name, pose)
+        return episode
 
     def perform(self, positions: np.ndarray, quaternions_xyzw: np.ndarray, use_vision: bool,
                 rollout: int) -> Observation:
@@ -116,11 +147,15 @@ class InProcessExecutor:
         started = time.process_time()
         frames = sim.render_frames()
         rendered = time.process_time()
+        fused = isinstance(self.vision, FusedVisionEpisode)
         for frame in frames:
+            if not fused and frame.camera != sim.config.camera.name:
+                continue  # a second Kinect rendered for someone else: one-camera vision sees the first
             stamp = stamp_seconds(stamp_ns(frame.time))
-            self.vision.update(frame.rgb, frame.depth, stamp)
+            view = (frame.camera,) if fused else ()
+            self.vision.update(*view, frame.rgb, frame.depth, stamp)
             if self.compared is not None:  # the same pixels: a cheap comparison on identical rollouts
-                self.compared.update(frame.rgb, frame.depth, stamp)
+                self.compared.update(*view, frame.rgb, frame.depth, stamp)
         self.cpu_time["render"] += rendered - started
         self.cpu_time["detector"] += time.process_time() - rendered
 

@@ -64,10 +64,10 @@ SIM_CLOCK_FIELDS: tuple[str, ...] = ("time", "crossing_time")
 # Header fields a resumed trial must keep (see check_resumable).
 RESUMED_SETTINGS: tuple[str, ...] = ("seed", "n_kernels", "perturbed", "noise", "beta_mode", "n_best",
                                      "initial_rollouts", "reward_source", "success_judge", "profile",
-                                     "preflight_limit")
+                                     "preflight_limit", "miss_axes")
 #: Resumed settings that a trial.json from before they existed lacks, with the value it ran with
 #: (``preflight_limit`` has none: a trial from before the check may be resumed with or without it).
-EARLIER_DEFAULTS: dict[str, object] = {"profile": "ideal"}
+EARLIER_DEFAULTS: dict[str, object] = {"profile": "ideal", "miss_axes": "y"}
 
 _log = logging.getLogger(__name__)
 

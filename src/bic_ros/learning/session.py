@@ -295,8 +295,9 @@ class LearningSession:
 
 def describe(record: dict[str, Any]) -> str:
     """One log line for a recorded rollout."""
-    d = record["distance"]
+    d, dx = record["distance"], record.get("miss_x")
     return (f"rollout {record['rollout_id']} [{record['phase']}]: {record['outcome']}"
             + (f" d={d * 100:+.1f} cm" if d is not None else "")
+            + (f" dx={dx * 100:+.1f} cm" if dx is not None else "")
             + (f" reward={record['reward']:.3f}" if record["reward"] is not None else " (discarded)")
             + f" success={record['success']} in_cup(gt)={record['ground_truth_in_cup']}")

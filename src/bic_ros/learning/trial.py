@@ -25,6 +25,7 @@ from bic_ros.learning.session import LearningSession, LocalSearch, SessionSettin
 from bic_ros.learning.task import BallInCupTask
 from bic_ros.params import CONFIG_DIR, SCHEMAS, load_config_dir
 from bic_ros.params.nodes import detector_params, sim_config
+from bic_ros.params.free_space import with_free_space
 from bic_ros.params.profiles import DEFAULT_PROFILE, load_profile
 from bic_ros.policy import BallInCupPolicy
 from bic_ros.power.search import PolicySearch, SearchSettings
@@ -65,7 +66,8 @@ def trial_setup(values: Mapping) -> TrialSetup:
     policy = BallInCupPolicy(demo, values["n_kernels"], alpha_z=values["alpha_z"],
                              alpha_x=values["alpha_x"] or None, width_scale=values["width_scale"] or None,
                              perturbed=perturbed, orientation=values["orientation"])
-    task = BallInCupTask(values["reward_source"], values["success_judge"], values["reward_alpha"])
+    task = BallInCupTask(values["reward_source"], values["success_judge"], values["reward_alpha"],
+                         values["miss_axes"])
     if not values.get("scene", True) and task.needs_ground_truth:
         raise ValueError("reward_source and success_judge must be 'vision' without the simulator's scene "
                          "services (scene:=false): a real robot has no ground truth")
@@ -75,7 +77,7 @@ def trial_setup(values: Mapping) -> TrialSetup:
               "n_kernels": values["n_kernels"], "perturbed": perturbed,
               "n_best": values["n_best"], "initial_rollouts": values["initial_rollouts"],
               "reward_source": values["reward_source"], "success_judge": values["success_judge"],
-              "tau": policy.tau,
+              "miss_axes": values["miss_axes"], "tau": policy.tau,
               "max_rollouts": values["max_rollouts"], "profile": values["profile"],
               "preflight_limit": values["preflight_limit"] if values["preflight"] else None}
     return TrialSetup(policy, task, progress, settings, header, preflight_check(values, policy, settings))
@@ -118,19 +120,23 @@ def resumed_journal(run_dir: Path, resume: bool, settings: Mapping, warn: Callab
 
 def run_inprocess_trial(run_dir: Path, bag: Path, overrides: Mapping[str, Mapping] | None = None, *,
                         seed: int = 0, reward: str = "vision", max_rollouts: int = 150, resume: bool = False,
-                        profile: str = DEFAULT_PROFILE, compare_vision: Mapping | None = None,
+                        profile: str = DEFAULT_PROFILE, free_space: bool = False,
+                        compare_vision: Mapping | None = None,
                         log: Callable[[str, str], None] = lambda level, text: None,
                         on_record: Callable | None = None) -> dict:
     """One trial as ``scripts/bringup.py --demo BAG`` runs it, with the in-process executor.
 
     ``overrides`` are checked ``{node: {param: value}}`` (as ``--set`` gives them); ``seed``,
-    ``reward``, ``max_rollouts`` and ``profile`` are bringup's options (the profile's values lie
-    under ``overrides``, as in the graph). ``compare_vision``: vision parameters laid over the
+    ``reward``, ``max_rollouts``, ``profile`` and ``free_space`` are bringup's options (the profile's
+    and free space's values lie under ``overrides``, as in the graph). ``compare_vision``: vision
+    parameters laid over the
     trial's for a second detector that measures the same frames (recorded in each rollout's vision
     outcome under ``compared``; never the reward). Returns the trial's summary.
     """
     overrides = overrides or {}
     layer = load_profile(profile, SCHEMAS)  # ParameterError names an unknown profile
+    if free_space:
+        layer = with_free_space(layer, profile, SCHEMAS)
     run_dir = Path(run_dir)
     logic = node_values("logic", layer.get("logic"), overrides.get("logic"), {
         "bag_path": str(bag), "run_dir": str(run_dir), "seed": seed, "max_rollouts": max_rollouts,
@@ -147,7 +153,7 @@ def run_inprocess_trial(run_dir: Path, bag: Path, overrides: Mapping[str, Mappin
     search = LocalSearch(policy_search, run_dir / "power_state.npz")
     compared = detector_params({**vision, **compare_vision}) if compare_vision else None
     executor = InProcessExecutor(sim_config(fri_sim), detector_params(vision), vision["in_cup_frames"],
-                                 compared_vision=compared)
+                                 compared_vision=compared, fused=vision["fused"])
     try:
         session = LearningSession(setup.policy, setup.task, executor, search, journal, setup.progress,
                                   setup.settings, records=records, log=log, on_record=on_record,

@@ -130,6 +130,7 @@ class FriSimNode(Node):
             if params["scene_services"] else None
 
         self._command: PoseStamped | None = None
+        self._last_pose: PoseStamped | None = None  # the awaited measurement, offered again to a late hand
         self._command_wrench = np.zeros(6)
         self._hand: np.ndarray | None = None
         self._published_at = time.monotonic()
@@ -295,7 +296,9 @@ class FriSimNode(Node):
         """No expected answer for ``lock_step_timeout``: the remote is gone, not late.
 
         FRI drops to monitor mode (the robot holds its pose) and a missing hand lets go, but no
-        cycle is simulated, so a stalled or dead remote cannot change the simulated trial.
+        cycle is simulated, so a stalled or dead remote cannot change the simulated trial. An
+        awaited hand gets the measurement again (the same stamp): a teacher whose pose subscription
+        matched only after the measurement was sent (a DDS discovery race) answers it then.
         """
         reason = f"no answer for {self.lock_step_timeout:g} s of wall time in lock-step"
         self.get_logger().warning(f"{reason}: FRI link lost, monitor mode")
@@ -303,6 +306,8 @@ class FriSimNode(Node):
         self._hand = None
         self._published_at = time.monotonic()
         self._publish_state(self.sim.measure(), to_stamp(self.sim.time))
+        if self._expects_hand() and self._last_pose is not None:
+            self._pose.publish(self._last_pose)
 
     def _advance(self):
         command = None
@@ -373,6 +378,7 @@ class FriSimNode(Node):
         f.x, f.y, f.z, t.x, t.y, t.z = map(float, m.external_wrench)
         self._publish_state(m, stamp)
         self._pose.publish(pose)
+        self._last_pose = pose
         self._measurement_sent_ns = time.time_ns()
         self._joints.publish(joints)
         self._wrench.publish(wrench)

@@ -142,6 +142,8 @@ class LogicNode(Node):
                   "aborted": record["aborted"], "counted_rollouts": session.progress.rollouts,
                   "success_streak": session.progress.streak, "wall_time_s": round(record["wall_time"], 3),
                   "sim_time_s": round(record["sim_time"], 3)}
+        if "miss_x" in record:  # free space: the x miss the reward read, and the truth's
+            values.update(miss_x_m=record["miss_x"], ground_truth_miss_x_m=truth.get("crossing_x_distance"))
         level = DiagnosticStatus.WARN if record["discarded"] or record["aborted"] else DiagnosticStatus.OK
         self._episode_pub.publish(report("logic/episode", record["outcome"], values, level=level,
                                          stamp=self._sim_clock.now()))

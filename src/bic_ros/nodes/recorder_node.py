@@ -2,7 +2,8 @@
 
 Flow per demonstration: move the arm to the predefined start pose (``/fri/move_to_start``),
 in simulation let the ball hang at rest (``/sim/reset_ball``, skipped when absent), make it compliant
-in the y-z plane only (``/fri/teaching_mode`` true), record the measured TCP
+(``/fri/teaching_mode`` true: in the y-z plane only, or in x, y and z with the fri_sim node's
+free-space ``teaching_stiffness``, bringup ``--free-space``), record the measured TCP
 pose, joint states and wrench as received (raw CDR) until stopped, make the arm stiff again and
 publish the bag. Started and stopped by the ``~/start`` / ``~/stop`` services, or, with
 ``interactive:=true``, by ENTER and ctrl+C in the terminal, which then offers another demo.

@@ -18,10 +18,11 @@ from bic_ros.kuka_fri_sim.kinect_effects import KinectEffects
 from bic_ros.kuka_fri_sim.model import GameGeometry
 from bic_ros.kuka_fri_sim.sim import SimConfig
 from bic_ros.kuka_fri_sim.teacher import HandModel
+from bic_ros.learning.task import MISS_AXES
 from bic_ros.params.launch import CONFIG_DIR
 from bic_ros.params.profiles import DEFAULT_PROFILE, profile_names
 from bic_ros.params.schema import MAX_SEED, NodeSchema, Param
-from bic_ros.policy import ORIENTATIONS, POSITION_DOFS
+from bic_ros.policy import ORIENTATIONS, PLANE_DOFS, POSITION_DOFS
 from bic_ros.power.exploration import BETA_MODES, GAMMA_FORMS
 from bic_ros.power.factory import OPTIMIZERS
 from bic_ros.power.search import NOISE_KINDS, SearchSettings
@@ -164,7 +165,9 @@ LOGIC = NodeSchema("logic", (
     Param("alpha_x", 0.0, "decay alpha_x of the canonical system; 0 = the DMP default ln(100)",
           low=0.0, high=100.0),
     Param("width_scale", 0.0, "kernel width scale; 0 = the DMP default", low=0.0, high=100.0),
-    Param("perturbed_dofs", tuple(POSITION_DOFS), "DoFs whose DMP weights form theta", choices=POSITION_DOFS,
+    Param("perturbed_dofs", PLANE_DOFS, "DoFs whose DMP weights form theta, in this order (the thesis: y, z; "
+                                        "free space: x, y, z; x is held constant unless perturbed)",
+          choices=POSITION_DOFS,
           length=(1, len(POSITION_DOFS))),
     Param("orientation", ORIENTATIONS[0], "components = the thesis' four quaternion-component DMPs; "
                                           "constant = the start orientation held", choices=ORIENTATIONS),
@@ -176,6 +179,10 @@ LOGIC = NodeSchema("logic", (
           low=0.0, high=1e6, low_open=True),
     Param("reward_source", REWARD_SOURCES[0], "where the reward's distance comes from",
           choices=REWARD_SOURCES),
+    Param("miss_axes", MISS_AXES[0],
+          "the rim-crossing miss components in the reward's d^2 (eq 36): y = the thesis' plane-constrained "
+          "reward; xy = free space, dx^2 + dy^2 (vision: the fused Kinects, vision fused:=true)",
+          choices=MISS_AXES),
     Param("success_judge", REWARD_SOURCES[0],
           "vision: a crossing, then the ball hidden in or inside the cup; "
           "ground_truth: the ball settled in the cup",
