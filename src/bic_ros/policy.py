@@ -88,7 +88,7 @@ class BallInCupPolicy:
         self.perturbed = perturbed
 
     def _dof_weights(self, dof: str) -> np.ndarray:
-        """The learned weights of one DoF, (n_kernels,) (a view into its DMP)."""
+        """The learned weights of one DoF, (n_kernels,) (a copy)."""
         if dof == "x":
             return self.x_dmp.weights[0]
         return self.position_dmp.weights[PLANE_DOFS.index(dof)]
