@@ -23,7 +23,8 @@ Parameters: five minimum-jerk strokes (duration, dy, dz), 15 numbers, searched i
   landing bounces the ball back over the rim: the first search's optimum did so in 35 % of
   trials with a 1 mm ball offset);
 * penalties: measured cup speed above 2.5 m/s, acceleration above 25 m/s^2, a joint faster
-  than 0.95 (``--max-joint-speed``) of its rated speed, a safety stop, the hand's target outside
+  than 0.95 (``--max-joint-speed``) of its rated speed, a joint angle above ``--max-joint-position`` of
+  its software limit (default 1: off), a safety stop, the hand's target outside
   the workspace box, the cup more than 5 cm below its start height, a stroke shorter than 0.12 s.
 
 Stage 1 minimises the nominal cost (the profile's hand, tremor seed 0). Stage 2 minimises the mean cost over
@@ -61,6 +62,7 @@ START_STROKES = np.array([
 ])
 MIN_STROKE_TIME = 0.12
 MAX_CUP_SPEED, MAX_CUP_ACCELERATION, MAX_SPEED_RATIO = 2.5, 25.0, 0.95
+MAX_POSITION_RATIO = 1.0  # |q| / software limit; 1.0: only the KRC's own stop counts
 MAX_Z_DROP = 0.05
 SOFT_CATCH_WEIGHT = 0.05  # s/m
 SEARCH_SETTLE_TIME = 0.25  # after the 1 s hold: enough to see a settled ball, cheaper than 1 s
@@ -80,7 +82,8 @@ def motion_figures(result, dt):
             float(np.linalg.norm(acceleration, axis=1).max()))
 
 
-def cost(result, params, sim, width=3, max_speed_ratio=MAX_SPEED_RATIO) -> tuple[float, dict]:
+def cost(result, params, sim, width=3, max_speed_ratio=MAX_SPEED_RATIO,
+         max_position_ratio=MAX_POSITION_RATIO) -> tuple[float, dict]:
     """Cost of one performed demonstration and the figures it was made of (module docstring)."""
     cfg = sim.config
     speed, acceleration = motion_figures(result, cfg.cycle_time)
@@ -106,6 +109,7 @@ def cost(result, params, sim, width=3, max_speed_ratio=MAX_SPEED_RATIO) -> tuple
     penalty = (SOFT_CATCH_WEIGHT * entry_speed + max(0.0, speed - MAX_CUP_SPEED)
                + 0.1 * max(0.0, acceleration - MAX_CUP_ACCELERATION)
                + 5.0 * max(0.0, ratio - max_speed_ratio) + 10.0 * float(outside.max())
+               + 5.0 * max(0.0, float(result.peak_joint_position_ratio.max()) - max_position_ratio)
                + 10.0 * max(0.0, z_drop) + 10.0 * too_short
                + (2.0 if result.safety_stop else 0.0))
     return base + penalty, {"in_cup": result.ball_in_cup, "speed": speed,
@@ -119,8 +123,8 @@ class Evaluator:
     """Performs demonstrations, nominal or perturbed, and counts them, under a simulation profile."""
 
     def __init__(self, ball_noise: float, profile: str = DEFAULT_PROFILE, free_space: bool = False,
-                 max_speed_ratio: float = MAX_SPEED_RATIO):
-        self.max_speed_ratio = max_speed_ratio
+                 max_speed_ratio: float = MAX_SPEED_RATIO, max_position_ratio: float = MAX_POSITION_RATIO):
+        self.max_speed_ratio, self.max_position_ratio = max_speed_ratio, max_position_ratio
         layer = load_profile(profile, SCHEMAS)
         space = free_space_layer(profile, SCHEMAS) if free_space else {}
         self.width = 4 if free_space else 3
@@ -138,7 +142,7 @@ class Evaluator:
         self.count += 1
         result = demonstrate(sim, to_path(params, width=self.width), hand or hand_model(self.hand_values),
                              settle_time=settle_time)
-        return result, *cost(result, params, sim, self.width, self.max_speed_ratio)
+        return result, *cost(result, params, sim, self.width, self.max_speed_ratio, self.max_position_ratio)
 
     def perturbed(self, params, eps, trial_seed, hand_kwargs=None, settle_time=SEARCH_SETTLE_TIME):
         """One trial: scaled stroke parameters, tremor seed and ball offset from ``trial_seed``;
@@ -222,6 +226,9 @@ def main(argv=None) -> int:
                    help="simulation profile whose arm, scene and hand perform the candidates")
     p.add_argument("--max-joint-speed", type=float, default=MAX_SPEED_RATIO,
                    help="the joint speed (fraction of rated) above which a demonstration is penalised")
+    p.add_argument("--max-joint-position", type=float, default=MAX_POSITION_RATIO,
+                   help="the joint angle (fraction of its software limit) above which a demonstration is "
+                        "penalised (1: none before the KRC's stop)")
     p.add_argument("--free-space", action="store_true",
                    help="strokes in x, y and z through the free-space teaching mode, starting from the "
                         "profile's y-z path (issue 19)")
@@ -231,7 +238,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     args.out = args.out or TEACHER_PATHS_DIR / teacher_path_file(args.profile, args.free_space)
     wall = time.perf_counter()
-    evaluator = Evaluator(args.ball_noise, args.profile, args.free_space, args.max_joint_speed)
+    evaluator = Evaluator(args.ball_noise, args.profile, args.free_space, args.max_joint_speed,
+                          args.max_joint_position)
     width = evaluator.width
     centre = START_STROKES
     if args.free_space:  # around the profile's y-z path, x still

@@ -234,12 +234,12 @@ def test_the_realistic_bag_gives_the_arrays_it_was_recorded_with_and_differs_fro
 
 
 # the same for data/demos/teacher_demo_free_space_realistic (issue 19), recorded with the free-space work
-SHIPPED_FREE_SPACE_DEMO_SHA256 = "ca29c2117dcdf8d14a7258fd419d4a7fae1faf9364046b69600dafd8c661fdaf"
+SHIPPED_FREE_SPACE_DEMO_SHA256 = "72aa72a3ebd6ec60b3524c405f28310e3ebaa355ba630c0e26aef0c106070528"
 
 
 def test_the_free_space_bag_moves_the_cup_in_x_too():
     demo = load_demo(SHIPPED_FREE_SPACE)
-    assert demo_digest(demo) == SHIPPED_FREE_SPACE_DEMO_SHA256 and demo.t.shape == (421,)
+    assert demo_digest(demo) == SHIPPED_FREE_SPACE_DEMO_SHA256 and demo.t.shape == (434,)
     plane = load_demo(SHIPPED_REALISTIC)
     assert np.ptp(demo.position[:, 0]) > 0.1 > 5 * np.ptp(plane.position[:, 0])  # x free, x held
 

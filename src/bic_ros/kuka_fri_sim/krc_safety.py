@@ -63,6 +63,11 @@ class KrcSafety:
         """Peak |tau_cmd| / limit per joint since the last reset."""
         return self._peaks[7:14]
 
+    @property
+    def peak_position_ratio(self) -> np.ndarray:
+        """Peak |q| / software position limit per joint since the last reset."""
+        return self._peaks[14:21]
+
     def limit(self, tau: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Saturated torques; updates the violation counters and possibly ``stop_reason``."""
         ratios = np.abs(np.concatenate((qd, tau, q))) * _INVERSE_LIMITS

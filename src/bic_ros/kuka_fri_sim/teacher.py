@@ -341,6 +341,7 @@ class TeachingResult:
     ball_in_cup: bool
     peak_joint_speed_ratio: np.ndarray
     safety_stop: str | None
+    peak_joint_position_ratio: np.ndarray
 
     @property
     def following_error(self) -> np.ndarray:
@@ -390,4 +391,5 @@ def demonstrate(sim: BallInCupSim, path: TeacherPath, hand: HandModel, *,
         ball_in_cup=truth.ball_settled_in_cup,
         peak_joint_speed_ratio=sim.safety.peak_velocity_ratio.copy(),
         safety_stop=sim.safety.stop_reason,
+        peak_joint_position_ratio=sim.safety.peak_position_ratio.copy(),
     )

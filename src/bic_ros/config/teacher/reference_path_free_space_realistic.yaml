@@ -1,58 +1,59 @@
 strokes:
-- - 0.22246
-  - -0.00113
-  - -0.01384
-  - 0.08453
-- - 0.57977
-  - -0.05542
-  - -0.1992
-  - -0.00022
-- - 0.54214
-  - -0.07907
-  - 0.11692
-  - 0.04851
-- - 0.46427
-  - 0.00021
-  - -0.06385
-  - 0.05091
-- - 0.26912
-  - -0.06125
-  - -0.02082
-  - -0.05823
+- - 0.23701
+  - -0.02856
+  - 0.00465
+  - 0.05337
+- - 0.55203
+  - 0.03615
+  - -0.14593
+  - 0.00709
+- - 0.59376
+  - 0.01156
+  - 0.23716
+  - -0.05368
+- - 0.48036
+  - 0.05999
+  - -0.12061
+  - 0.02577
+- - 0.27087
+  - -0.01459
+  - -0.05942
+  - 0.01263
 hold_time: 1.0
 meta:
   found_by: scripts/find_teacher_path.py --profile realistic --free-space --max-joint-speed
-    0.8 --nominal-evals 1500 --robust-evals 0 --test-trials 20
+    0.8 --max-joint-position 0.8 --nominal-evals 1500 --robust-evals 0 --test-trials
+    20
   seed: 1
   method: 'CMA-ES through demonstrate(): stage 1 nominal only (no stage 2)'
   profile: realistic
   free_space: true
   hand: the realistic profile's teacher parameters
   rollouts: 1643
-  wall_time_s: 1079.8
+  wall_time_s: 1232.1
   search_cost:
-    nominal_stage_1: -0.9852
+    nominal_stage_1: -0.9777
     robust_last_generation_median: null
   nominal:
     ball_in_cup: true
-    rim_distance_m: 0.0011
-    peak_cup_speed_mps: 1.123
-    peak_cup_acceleration_mps2: 10.87
-    ball_entry_speed_mps: 0.2
+    rim_distance_m: -0.0116
+    peak_cup_speed_mps: 1.19
+    peak_cup_acceleration_mps2: 13.81
+    ball_entry_speed_mps: 0.212
     peak_joint_speed_ratio:
-    - 0.561
-    - 0.604
-    - 0.561
-    - 0.589
-    - 0.252
-    - 0.649
-    - 0.659
+    - 0.557
+    - 0.471
+    - 0.51
+    - 0.747
+    - 0.222
+    - 0.685
+    - 0.636
   success_rate:
-    eps 0%: 0.35
-    eps 1%: 0.3
-    eps 2%: 0.1
-    eps 3%: 0.05
-    eps 5%: 0.05
+    eps 0%: 0.15
+    eps 1%: 0.0
+    eps 2%: 0.0
+    eps 3%: 0.0
+    eps 5%: 0.0
     hand K x 0.75: 0.0
     hand K x 1.25: 0.0
     feedback delay + 50 ms: 0.0
