@@ -46,8 +46,12 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-async def connect(port: int):
+async def connect(port: int, done: threading.Event):
+    """A client of the bridge; None once the graph has ended (its bridge is gone: waiting on would
+    only turn what the client missed into a timeout)."""
     for _ in range(int(WAIT / 0.5)):  # the bridge starts with the graph
+        if done.is_set():
+            return None
         try:
             return await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"],
                                             max_size=None)
@@ -62,7 +66,9 @@ async def watch(port: int, done: threading.Event) -> dict:
     channels, received, subscribed, connections = {}, {}, {}, 0
     wanted = {CAMERA, POSE, SCENE, CURVE}
     while not done.is_set() and set(received) != wanted:
-        ws = await connect(port)
+        ws = await connect(port, done)
+        if ws is None:
+            break
         connections += 1
         channels.clear(), subscribed.clear()  # a new connection advertises its channels again
         try:
