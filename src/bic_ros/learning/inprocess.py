@@ -72,6 +72,8 @@ class InProcessExecutor:
         self.vision: VisionEpisode | FusedVisionEpisode | None = None
         self.compared: VisionEpisode | FusedVisionEpisode | None = None
         self.cpu_time = {"render": 0.0, "detector": 0.0}
+        side = (config.side_camera.name,) if fused and config.side_camera is not None else ()
+        self._views = (config.camera.name, *side)  # the Kinects whose frames the vision measures
         if fused and config.camera_enabled:
             if config.side_camera is None:
                 raise ValueError("fused vision needs the simulator's second Kinect (side_camera)")
@@ -147,9 +149,9 @@ class InProcessExecutor:
         started = time.process_time()
         frames = sim.render_frames()
         rendered = time.process_time()
-        fused = isinstance(self.vision, FusedVisionEpisode)
+        fused = len(self._views) == 2
         for frame in frames:
-            if not fused and frame.camera != sim.config.camera.name:
+            if frame.camera not in self._views:
                 continue  # a second Kinect rendered for someone else: one-camera vision sees the first
             stamp = stamp_seconds(stamp_ns(frame.time))
             view = (frame.camera,) if fused else ()

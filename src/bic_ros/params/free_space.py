@@ -20,7 +20,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from bic_ros.kuka_fri_sim.impedance import FREE_SPACE_TEACHING_STIFFNESS
-from bic_ros.params.profiles import DEFAULT_PROFILE
+from bic_ros.params.profiles import DEFAULT_PROFILE, lay_over
 from bic_ros.params.schema import NodeSchema, Value
 
 FREE_SPACE: dict[str, dict[str, Value]] = {
@@ -47,5 +47,4 @@ def free_space_layer(profile: str, schemas: Mapping[str, NodeSchema]) -> dict[st
 def with_free_space(configured: Mapping[str, Mapping], profile: str, schemas: Mapping[str, NodeSchema]
                     ) -> dict[str, dict[str, Value]]:
     """Per node, ``configured`` (params files and profile) with the free-space layer laid over it."""
-    layer = free_space_layer(profile, schemas)
-    return {node: {**configured.get(node, {}), **layer.get(node, {})} for node in schemas}
+    return lay_over(configured, free_space_layer(profile, schemas), schemas)

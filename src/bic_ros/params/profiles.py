@@ -78,5 +78,10 @@ def load_profile(name: str, schemas: Mapping[str, NodeSchema], directory: Path =
 def with_profile(configured: Mapping[str, Mapping], name: str, schemas: Mapping[str, NodeSchema],
                  directory: Path = PROFILES_DIR) -> dict[str, dict[str, Value]]:
     """Per node, ``configured`` (the params files' values) with profile ``name`` laid over it."""
-    profile = load_profile(name, schemas, directory)
-    return {node: {**configured.get(node, {}), **profile.get(node, {})} for node in schemas}
+    return lay_over(configured, load_profile(name, schemas, directory), schemas)
+
+
+def lay_over(configured: Mapping[str, Mapping], layer: Mapping[str, Mapping],
+             schemas: Mapping[str, NodeSchema]) -> dict[str, dict[str, Value]]:
+    """Per node of ``schemas``, ``configured``'s values with ``layer``'s winning."""
+    return {node: {**configured.get(node, {}), **layer.get(node, {})} for node in schemas}
