@@ -20,7 +20,7 @@ set:
   logic.initial_rollouts: 11
   logic.success_streak: 5       # converged: 5 successes in a row
   logic.failure_window: 10      # failed: 10 counted rollouts in a row outside the 8 best
-  logic.success_judge: vision   # success = the camera sees the ball cross within success_radius
+  logic.success_judge: vision   # success = the camera sees a downward crossing, then the ball in the cup
   power.noise: correlated
   power.algorithm: power
   power.anneal_beta: true
