@@ -104,10 +104,15 @@ class CartesianImpedanceController:
         self.damping = check_damping(damping)
         nv = model.nv
         self._jac = np.zeros((6, nv))
+        # views made once: the 1 kHz loop's Python overhead is its cost, not its arithmetic
+        self._jac_rows = (self._jac[:3], self._jac[3:])
+        self._arm_jac = self._jac[:, self.index.arm_dof]
         self._minv_jt = np.zeros((6, nv))
         self._full_m = np.zeros((nv, nv))
         self._rot_local = np.zeros(3)
         self._error = np.zeros(6)
+        self._error_parts = (self._error[:3], self._error[3:])
+        self._regularisation = 1e-9 * np.eye(6)
         self._previous_jac: np.ndarray | None = None
         self._bound_data: mujoco.MjData | None = None
         self.cartesian_inertia = np.eye(6)
@@ -118,7 +123,7 @@ class CartesianImpedanceController:
     @property
     def jacobian(self) -> np.ndarray:
         """TCP Jacobian (6 x 7: linear rows, then angular) from the last call."""
-        return self._jac[:, self.index.arm_dof]
+        return self._arm_jac
 
     def set_gains(self, stiffness: ArrayLike | None = None, damping: ArrayLike | None = None) -> None:
         """Change stiffness and/or damping; takes effect at the next ``update_dynamics``."""
@@ -128,8 +133,8 @@ class CartesianImpedanceController:
             self.damping = check_damping(damping)
 
     def update_jacobian(self, data: mujoco.MjData) -> np.ndarray:
-        mujoco.mj_jacBody(self.model, data, self._jac[:3], self._jac[3:], self.index.tcp_body)
-        return self.jacobian
+        mujoco.mj_jacBody(self.model, data, *self._jac_rows, self.index.tcp_body)
+        return self._arm_jac
 
     def update_dynamics(self, data: mujoco.MjData) -> None:
         """Refresh Lambda, the damping matrices and the null-space projector for the current q."""
@@ -137,7 +142,7 @@ class CartesianImpedanceController:
         self.update_jacobian(data)
         mujoco.mj_solveM(self.model, data, self._minv_jt, self._jac)  # rows: J M^-1
         jmj = self._minv_jt @ self._jac.T
-        lam = np.linalg.inv(jmj + 1e-9 * np.eye(6))
+        lam = np.linalg.inv(jmj + self._regularisation)
         lam = 0.5 * (lam + lam.T)
         w, v = np.linalg.eigh(lam)
         sqrt_lam = (v * np.sqrt(np.clip(w, 0.0, None))) @ v.T
@@ -170,11 +175,12 @@ class CartesianImpedanceController:
         """
         pos, quat, rot, q, qd, bias = self._state_views(data)
         jac = self.update_jacobian(data)
-        err = self._error
-        err[:3] = position - pos
+        linear_error, angular_error = self._error_parts
+        np.subtract(position, pos, out=linear_error)
         mujoco.mju_subQuat(self._rot_local, quaternion_wxyz, quat)
-        err[3:] = rot @ self._rot_local
-        cartesian = self.stiffness * err + wrench
+        np.matmul(rot, self._rot_local, out=angular_error)
+        cartesian = self.stiffness * self._error
+        cartesian += wrench
         if self.feedforward != "none":
             cartesian = cartesian + self.cartesian_damping @ velocity
             if self.feedforward == "full":
@@ -182,8 +188,12 @@ class CartesianImpedanceController:
                            if self._previous_jac is not None else 0.0)
                 cartesian = cartesian + self.cartesian_inertia @ (acceleration - jdot_qd)
                 self._previous_jac = jac.copy()
-        return (jac.T @ cartesian - self._joint_damping @ qd
-                + self._null_spring @ (self.null_posture - q) + bias)
+        # the sum in place, term by term in the order of the law (the same floating-point result)
+        tau = jac.T @ cartesian
+        tau -= self._joint_damping @ qd
+        tau += self._null_spring @ (self.null_posture - q)
+        tau += bias
+        return tau
 
     def _state_views(self, data: mujoco.MjData) -> tuple:
         """Views into ``data`` used every step, created once per MjData (saves Python overhead)."""

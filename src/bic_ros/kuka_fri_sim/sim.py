@@ -363,6 +363,10 @@ class BallInCupSim:
         # the exposures (time, qpos, qvel) of the last cycle, by Kinect name
         self._exposures: dict[str, list[tuple[float, np.ndarray, np.ndarray]]] = {}
         self._cameras = config.cameras  # the 1 kHz loop looks them up every step
+        # views into the data the 1 kHz loop reads or writes every step (its cost is Python overhead)
+        d, idx = self.data, self.index
+        self._step_views = (d.ctrl[:7], d.xpos[idx.tcp_body], d.xmat[idx.tcp_body][2::3],
+                            d.xpos[idx.ball_body])
         self.kinect = KinectImaging(config.kinect, config.camera, self.model, self.index.ball_qpos,
                                     self.index.ball_dof, config.game.ball_radius)
         self.reset(config.seed)
@@ -624,7 +628,7 @@ class BallInCupSim:
         hand = None
         if hand_wrench is not None:
             hand = np.asarray(hand_wrench, dtype=float)
-            if hand.shape != (6,) or not np.all(np.isfinite(hand)):
+            if hand.shape != (6,) or not np.isfinite(hand).all():
                 raise ValueError(f"hand_wrench must be 6 finite values, got {hand_wrench!r}")
         was_command = self._fri.state is FriState.COMMAND
         apply = self._fri.on_cycle(command is not None, latency)
@@ -689,7 +693,7 @@ class BallInCupSim:
             return f"malformed command: {error}"
         if p.shape != (3,) or q.shape != (4,) or w.shape != (6,):
             return "malformed command: position (3,), quaternion_xyzw (4,), wrench (6,) expected"
-        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q)) and np.all(np.isfinite(w))):
+        if not (np.isfinite(p).all() and np.isfinite(q).all() and np.isfinite(w).all()):
             return "command contains NaN or inf"
         if abs(np.linalg.norm(q) - 1.0) > 0.01:
             return f"commanded quaternion is not unit (norm {np.linalg.norm(q):.3f})"
@@ -700,7 +704,7 @@ class BallInCupSim:
         needs = {"velocity": ("velocity",), "full": ("velocity", "acceleration")}
         for name in needs.get(self.config.feedforward, ()):
             value = getattr(c, name)
-            if value is None or np.shape(value) != (6,) or not np.all(np.isfinite(value)):
+            if value is None or np.shape(value) != (6,) or not np.isfinite(value).all():
                 return f"feedforward '{self.config.feedforward}' needs a finite 6-vector {name}"
         return None
 
@@ -757,6 +761,7 @@ class BallInCupSim:
         """
         m, d, idx, ctrl, safety = self.model, self.data, self.index, self.controller, self.safety
         arm_q, arm_qd = d.qpos[idx.arm_qpos], d.qvel[idx.arm_dof]
+        arm_ctrl = self._step_views[0]
         exposures: dict[str, list] = {}  # a cycle's exposures not rendered by the next are gone
         period = self.config.dynamics_update_steps
         for i in range(self.steps_per_cycle):
@@ -777,7 +782,7 @@ class BallInCupSim:
             tau = safety.limit(tau, arm_q, arm_qd)
             if self._elastic is not None:  # the motors drive the links through the joints' springs
                 tau = self._elastic.step(tau, arm_q, arm_qd, m.opt.timestep)
-            d.ctrl[:7] = tau
+            arm_ctrl[:] = tau
             if safety.stop_reason is not None and not self._braking():
                 self._engage_brakes()
             self._apply_forces(hand)
@@ -832,10 +837,10 @@ class BallInCupSim:
 
     def _observe_step(self, exposures: dict) -> None:
         """The rim-crossing detector and each Kinect's exposures, after ``mj_step1``."""
-        d, idx, detector = self.data, self.index, self.crossing_detector
+        d, detector = self.data, self.crossing_detector
         if detector.crossing is None:
-            rim = d.xpos[idx.tcp_body] + self.config.game.cup_height * d.xmat[idx.tcp_body][2::3]
-            ball = d.xpos[idx.ball_body]
+            _, cup, cup_axis, ball = self._step_views
+            rim = cup + self.config.game.cup_height * cup_axis
             detector.update(d.time, ball[1] - rim[1], ball[2] - rim[2], ball[0] - rim[0])
         if not self.config.camera_enabled:
             return
