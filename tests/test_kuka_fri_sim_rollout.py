@@ -38,3 +38,23 @@ def test_no_crossing_when_the_ball_never_rises_and_shape_errors():
         execute_trajectory(sim, np.zeros((5, 2)))
     with pytest.raises(ValueError, match="quaternions"):
         execute_trajectory(sim, np.zeros((5, 3)), np.zeros((4, 4)))
+
+
+def test_a_rollout_until_the_safety_stop_is_the_whole_rollout_up_to_the_stop():
+    sim = BallInCupSim()
+    start = sim.reset().tcp_position
+    # 30 cm in 0.2 s: A-joints far past their rated speeds, the KRC stops the arm
+    path = minimum_jerk_strokes(start, [(0.2, [0.0, 0.3, 0.0]), (0.5, [0.0, 0.0, 0.0])],
+                                sim.config.cycle_time)
+    whole = execute_trajectory(sim, path, hold_time=0.3)
+    sim.reset()
+    cut = execute_trajectory(sim, path, hold_time=0.3, until_safety_stop=True)
+    n = len(cut.times)
+    assert cut.safety_stop == whole.safety_stop is not None
+    assert 0 < n < len(path) and cut.tracking_error.shape == (n, 3)
+    for name in ("times", "positions", "quaternions_xyzw", "joint_positions", "joint_velocities"):
+        np.testing.assert_array_equal(getattr(cut, name), getattr(whole, name)[:n])
+    # it ends in the cycle the stop was raised in: the commands after it were refused, none of its own
+    refused = [r for r in whole.rejections if r.startswith("safety stop active")]
+    assert len(refused) == len(path) - n + round(0.3 / sim.config.cycle_time) and not cut.rejections
+    np.testing.assert_array_less(cut.peak_joint_speed_ratio, whole.peak_joint_speed_ratio + 1e-12)

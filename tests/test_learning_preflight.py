@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from bic_ros import exit_codes
-from bic_ros.kuka_fri_sim import SimConfig
+from bic_ros.kuka_fri_sim import SimConfig, execute_trajectory
 from bic_ros.kuka_fri_sim.model import TORQUE_LIMITS
 from bic_ros.learning.inprocess import InProcessExecutor
 from bic_ros.learning.journal import (JournalWriter, executed_peaks, predicted_peaks, read_records,
@@ -66,6 +66,22 @@ def test_the_twin_predicts_executed_peaks_within_the_strings_share(setup):
     errors = np.abs(errors)
     assert errors[:, 0].max() <= SPEED_RATIO_BOUND and errors[:, 1].max() <= TORQUE_RATIO_BOUND, errors
     executor.close()
+
+
+def test_a_path_the_twins_krc_stops_ends_at_the_stop_with_the_whole_paths_verdict(setup):
+    """The twin stops simulating at the KRC's stop (a stop is a verdict: worst = inf); the stop
+    and its reason are those of the whole path run on, as the twin ran it before."""
+    twin = setup.preflight.twin
+    positions, quaternions = held_path(setup.policy, setup.policy.theta0, 0.01, 0.0)
+    # the demonstration's path at twice its speed: the stop comes in its first half
+    fast = (positions[::2], quaternions[::2])
+    twin.sim.reset(twin.config.seed)
+    whole = execute_trajectory(twin.sim, *fast, hold_time=0.0)
+    whole_end = twin.sim.time
+    predicted = twin.predict(*fast)
+    assert whole.safety_stop is not None and predicted.stop == whole.safety_stop
+    assert predicted.worst == float("inf")
+    assert twin.sim.time < 0.75 * whole_end
 
 
 # -- the policy for unsafe samples ------------------------------------------------------------------

@@ -7,6 +7,7 @@ the cup after settling); a reward is computed elsewhere.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import mujoco
@@ -63,7 +64,7 @@ def _twists(positions: np.ndarray, quaternions_wxyz: np.ndarray, dt: float) -> t
 
 
 def execute_trajectory(sim: BallInCupSim, positions: ArrayLike, quaternions_xyzw: ArrayLike | None = None, *,
-                       hold_time: float = 1.0) -> RolloutResult:
+                       hold_time: float = 1.0, until_safety_stop: bool = False) -> RolloutResult:
     """Stream a sampled pose trajectory, one pose per FRI cycle, then hold the last pose.
 
     Performs the FRI handshake first (commanding the first pose until command mode is on),
@@ -81,6 +82,10 @@ def execute_trajectory(sim: BallInCupSim, positions: ArrayLike, quaternions_xyzw
         Commanded orientations; None keeps the current measured orientation.
     hold_time : float
         Time the last pose is held afterwards, s.
+    until_safety_stop : bool
+        End the rollout at the cycle in which the KRC raised a safety stop (the rows and the
+        peaks then end there): for a caller that needs only whether and why it stopped, such as
+        the pre-flight twin, the braked rest of the path changes nothing.
     """
     p = np.asarray(positions, dtype=float)
     if p.ndim != 2 or p.shape[1] != 3 or len(p) < 2:
@@ -106,19 +111,19 @@ def execute_trajectory(sim: BallInCupSim, positions: ArrayLike, quaternions_xyzw
             break
     sim.safety.reset_peaks()
     rows, rejections = [], []
-    for command in commands:
+    held = itertools.repeat(hold, round(hold_time / sim.config.cycle_time))
+    for k, command in enumerate(itertools.chain(commands, held)):
         m = sim.cycle(command)
-        rows.append(m)
+        if k < len(commands):
+            rows.append(m)
         if m.rejection is not None:
             rejections.append(m.rejection)
-    for _ in range(round(hold_time / sim.config.cycle_time)):
-        m = sim.cycle(hold)
-        if m.rejection is not None:
-            rejections.append(m.rejection)
+        if until_safety_stop and m.safety_stop is not None:
+            break
     truth = sim.ground_truth()
     return RolloutResult(
         times=np.array([r.time for r in rows]),
-        commanded_positions=p,
+        commanded_positions=p[:len(rows)],
         positions=np.array([r.tcp_position for r in rows]),
         quaternions_xyzw=np.array([r.tcp_quaternion_xyzw for r in rows]),
         joint_positions=np.array([r.joint_positions for r in rows]),

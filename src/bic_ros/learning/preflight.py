@@ -118,9 +118,14 @@ class ArmTwin:
         self.cycle_time = self.config.cycle_time
 
     def predict(self, positions: np.ndarray, quaternions_xyzw: np.ndarray) -> PeakRatios:
-        """Peak ratios of the path run from rest at the start pose (FRI handshake on its first pose)."""
+        """Peak ratios of the path run from rest at the start pose (FRI handshake on its first pose).
+
+        A path the twin's KRC stops ends at the stop: a stop is a verdict (:attr:`PeakRatios.worst`
+        is inf), and its peaks, up to the stop, are never an executed sample's prediction.
+        """
         self.sim.reset(self.config.seed)
-        result = execute_trajectory(self.sim, positions, quaternions_xyzw, hold_time=0.0)
+        result = execute_trajectory(self.sim, positions, quaternions_xyzw, hold_time=0.0,
+                                    until_safety_stop=True)
         return PeakRatios(result.peak_joint_speed_ratio, result.peak_joint_torque_ratio, result.safety_stop,
                           result.peak_joint_position_ratio)
 
