@@ -5,15 +5,23 @@ simulator with itself before its speed work. A short commanded swing (execution 
 handshake, 1.5 s of a y-z oscillation, 0.3 s hold) is run under each configuration the learning
 loop uses, and a sha256 is taken of every cycle's measurement (pose, joints, torques, external
 wrench, rejection), of the plant's whole state after each cycle, and of the KRC's peaks and the
-ground truth at the end. The digests were computed with the code of f65a5b2 on the host that runs
-this project's CI. A digest in last bits different from these means another host's floating point
-(see IDEAL_DEMONSTRATION_SHA256 in tests/test_kuka_fri_sim_teacher.py) or a change of the step's
-arithmetic, which is a change of what the nodes receive.
-"""
+ground truth at the end.
 
+The reference is the code of :data:`REFERENCE_COMMIT`. :data:`DIGESTS` are its digests on the
+host class that runs this project's CI (AMD EPYC with AVX2 and FMA, the second digest of
+IDEAL_DEMONSTRATION_SHA256 in tests/test_kuka_fri_sim_teacher.py); on a host whose floating point
+ends in other last bits, that commit's code (``git archive``, same interpreter and dependencies)
+computes the reference digests here, so a difference is always a change of the step's arithmetic,
+which is a change of what the nodes receive.
+"""
 from __future__ import annotations
 
 import hashlib
+import json
+import subprocess
+import sys
+from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,6 +33,7 @@ from bic_ros.params.nodes import SCHEMAS, sim_config
 from bic_ros.params.profiles import load_profile
 
 SEED = 5
+REFERENCE_COMMIT = "f65a5b2"
 DIGESTS = {
     "ideal": "564e6d7b88d47994",
     "feedforward_full": "21bab4c059c692bd",
@@ -77,19 +86,7 @@ def digest_of_swing(config: SimConfig, amplitude: float = 0.15) -> tuple[str, st
     return digest.hexdigest()[:16], result.safety_stop
 
 
-@pytest.mark.parametrize("name, config", [("ideal", SimConfig()),
-                                          ("feedforward_full", SimConfig(feedforward="full")),
-                                          ("realistic", None)])
-def test_a_swing_gives_the_pinned_digest_of_every_cycle(name, config):
-    assert digest_of_swing(realistic_config() if config is None else config) == (DIGESTS[name], None)
-
-
-def test_a_swing_into_a_safety_stop_and_the_brakes_gives_the_pinned_digest():
-    digest, stop = digest_of_swing(SimConfig(), amplitude=0.35)
-    assert stop is not None and digest == DIGESTS["safety_stop"]
-
-
-def test_the_preflight_twin_predicts_the_pinned_peaks():
+def twin_digest() -> str:
     sim = BallInCupSim(SimConfig())
     first = sim.cycle()
     sim.close()
@@ -98,4 +95,60 @@ def test_the_preflight_twin_predicts_the_pinned_peaks():
     twin.close()
     digest = hashlib.sha256(np.concatenate([peaks.speed, peaks.torque, peaks.position]).tobytes()
                             + repr(peaks.stop).encode())
-    assert digest.hexdigest()[:16] == DIGESTS["twin"]
+    return digest.hexdigest()[:16]
+
+
+def digests() -> dict[str, str]:
+    """Every case's digest by the code this process imports (and whether the stop came)."""
+    stop_digest, stop = digest_of_swing(SimConfig(), amplitude=0.35)
+    return {"ideal": digest_of_swing(SimConfig())[0],
+            "feedforward_full": digest_of_swing(SimConfig(feedforward="full"))[0],
+            "realistic": digest_of_swing(realistic_config())[0],
+            "safety_stop": stop_digest if stop is not None else "no safety stop", "twin": twin_digest()}
+
+
+@cache
+def reference_digests_here() -> dict[str, str]:
+    """:func:`digests` computed on this host by the code of :data:`REFERENCE_COMMIT`."""
+    from bic_ros.code_at_commit import environment, exported_commit
+
+    code = (f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
+            f"import {Path(__file__).stem} as t; print(json.dumps(t.digests()))")
+    with exported_commit(REFERENCE_COMMIT) as tree:
+        done = subprocess.run([sys.executable, "-c", code], cwd=tree, env=environment(tree), check=True,
+                              capture_output=True, text=True)
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+def assert_reference(name: str, digest: str) -> None:
+    """``digest`` is the reference's: the pinned one, or (another host) the reference code's here."""
+    if digest != DIGESTS[name]:
+        reference = reference_digests_here()[name]
+        assert digest == reference, f"{name}: the step computes other bits than {REFERENCE_COMMIT}"
+
+
+@pytest.mark.parametrize("name, config", [("ideal", SimConfig()),
+                                          ("feedforward_full", SimConfig(feedforward="full")),
+                                          ("realistic", None)])
+def test_a_swing_gives_the_reference_digest_of_every_cycle(name, config):
+    digest, stop = digest_of_swing(realistic_config() if config is None else config)
+    assert stop is None
+    assert_reference(name, digest)
+
+
+def test_a_swing_into_a_safety_stop_and_the_brakes_gives_the_reference_digest():
+    digest, stop = digest_of_swing(SimConfig(), amplitude=0.35)
+    assert stop is not None
+    assert_reference("safety_stop", digest)
+
+
+def test_the_preflight_twin_predicts_the_reference_peaks():
+    assert_reference("twin", twin_digest())
+
+
+def test_the_reference_code_computes_the_pinned_digests_on_this_host_class():
+    """The pins are f65a5b2's own digests (a host of another class has other ones: not checked)."""
+    here = digests()
+    if here != DIGESTS:
+        pytest.skip(f"this host's floating point gives other digests than the pinned ones: {here}")
+    assert reference_digests_here() == DIGESTS
