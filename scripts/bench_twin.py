@@ -25,8 +25,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import yaml
-
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_DEMO = REPO / "data" / "demos" / "teacher_demo_realistic"
 
@@ -79,11 +77,15 @@ def main(argv=None) -> int:
                    help="overrides (default: power.anneal_beta=false)")
     p.add_argument("--child", type=Path, help=argparse.SUPPRESS)  # run dir of a child run: JSON out
     args = p.parse_args(argv)
-    overrides: dict[str, dict] = {}
-    for item in args.set if args.set is not None else ["power.anneal_beta=false"]:
-        key, _, value = item.partition("=")
-        node, _, param = key.partition(".")
-        overrides.setdefault(node, {})[param] = yaml.safe_load(value)
+    from bic_ros.params.launch import parse_set
+    from bic_ros.params.nodes import SCHEMAS
+
+    from bic_ros.params.schema import ParameterError
+
+    try:
+        overrides = parse_set(args.set if args.set is not None else ["power.anneal_beta=false"], SCHEMAS)
+    except ParameterError as err:
+        p.exit(2, f"bench_twin: {err}\n")
     trial = (args.demo.resolve(), overrides, args.seed, args.rollouts, args.profile)
     if args.child:
         print(json.dumps(timed_trial(args.child, *trial)))

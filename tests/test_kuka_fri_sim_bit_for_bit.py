@@ -98,13 +98,19 @@ def twin_digest() -> str:
     return digest.hexdigest()[:16]
 
 
+@cache
 def digests() -> dict[str, str]:
-    """Every case's digest by the code this process imports (and whether the stop came)."""
-    stop_digest, stop = digest_of_swing(SimConfig(), amplitude=0.35)
-    return {"ideal": digest_of_swing(SimConfig())[0],
-            "feedforward_full": digest_of_swing(SimConfig(feedforward="full"))[0],
-            "realistic": digest_of_swing(realistic_config())[0],
-            "safety_stop": stop_digest if stop is not None else "no safety stop", "twin": twin_digest()}
+    """Every case's digest by the code this process imports (computed once per process); a swing
+    that stops where it should not, or runs on where it should stop, gives that instead."""
+
+    def swing_case(config: SimConfig, amplitude: float, stops: bool) -> str:
+        digest, stop = digest_of_swing(config, amplitude)
+        return digest if (stop is not None) == stops else f"safety stop: {stop}"
+
+    return {"ideal": swing_case(SimConfig(), 0.15, False),
+            "feedforward_full": swing_case(SimConfig(feedforward="full"), 0.15, False),
+            "realistic": swing_case(realistic_config(), 0.15, False),
+            "safety_stop": swing_case(SimConfig(), 0.35, True), "twin": twin_digest()}
 
 
 @cache
@@ -127,23 +133,10 @@ def assert_reference(name: str, digest: str) -> None:
         assert digest == reference, f"{name}: the step computes other bits than {REFERENCE_COMMIT}"
 
 
-@pytest.mark.parametrize("name, config", [("ideal", SimConfig()),
-                                          ("feedforward_full", SimConfig(feedforward="full")),
-                                          ("realistic", None)])
-def test_a_swing_gives_the_reference_digest_of_every_cycle(name, config):
-    digest, stop = digest_of_swing(realistic_config() if config is None else config)
-    assert stop is None
-    assert_reference(name, digest)
-
-
-def test_a_swing_into_a_safety_stop_and_the_brakes_gives_the_reference_digest():
-    digest, stop = digest_of_swing(SimConfig(), amplitude=0.35)
-    assert stop is not None
-    assert_reference("safety_stop", digest)
-
-
-def test_the_preflight_twin_predicts_the_reference_peaks():
-    assert_reference("twin", twin_digest())
+@pytest.mark.parametrize("name", ["ideal", "feedforward_full", "realistic", "safety_stop", "twin"])
+def test_each_case_gives_the_reference_digest(name):
+    """A swing (without a stop; "safety_stop": into one, then the brakes) and the twin's peaks."""
+    assert_reference(name, digests()[name])
 
 
 def test_the_reference_code_computes_the_pinned_digests_on_this_host_class():
