@@ -33,6 +33,9 @@ import yaml
 
 from bic_ros.experiments.results import Experiment
 from bic_ros.learning.journal import ROLLOUTS_FILE
+from bic_ros.params.launch import parse_set
+from bic_ros.params.nodes import SCHEMAS
+from bic_ros.params.schema import ParameterError
 from bic_ros.process_cpu import cpu_by_node, per_unit
 
 REPO = Path(__file__).resolve().parents[1]
@@ -104,7 +107,11 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     demo = args.demo or str(DEFAULT_DEMO)
     domain = [] if args.domain_base is None else ["--domain-base", str(args.domain_base)]
-    overrides = {k: yaml.safe_load(v) for k, _, v in (s.partition("=") for s in args.set)}
+    try:  # checked against the node schemas before anything runs: one line for a bad --set
+        overrides = {f"{node}.{name}": value for node, values in parse_set(args.set, SCHEMAS).items()
+                     for name, value in values.items()}
+    except ParameterError as err:
+        p.exit(2, f"bench_learning: {err}\n")
     with tempfile.TemporaryDirectory(prefix="bench_learning_") as tmp:
         work = args.keep or Path(tmp)
         work.mkdir(parents=True, exist_ok=True)

@@ -66,6 +66,19 @@ def test_bringup_set_wrong_type_or_value(item, fragment):
     assert_refused_in_one_line(bringup("--demo", str(DEMO), "--set", item), fragment)
 
 
+@pytest.mark.parametrize("script", ["scripts/bench_learning.py", "scripts/bench_twin.py"])
+@pytest.mark.parametrize("item, fragment", [
+    ("logic.n_kernel=40", "did you mean n_kernels?"),
+    ("logic.initial_rollouts=many", "an integer is expected"),
+    ("initial_rollouts", "--set wants NODE.PARAM=VALUE"),
+])
+def test_bench_set_is_checked_before_anything_runs(script, item, fragment):
+    """a benchmark's --set with a typo, a wrong type or no node -> one line, exit 2, no trial run"""
+    result = run([script, "--set", item])
+    assert_refused_in_one_line(result, script.split("/")[1].removesuffix(".py"), fragment)
+    assert "trial" not in result.stdout
+
+
 INT_FOR_DOUBLE = ["logic.reward_alpha=50", "fri_sim.stiffness=[4000, 4000, 4000, 200, 200, 200]"]
 
 
