@@ -14,6 +14,7 @@ import sys
 import tempfile
 import time
 
+from bic_ros.cli import ArgumentParser
 from bic_ros.ros_env import apply_ros_defaults
 
 PUBLISHER = """
@@ -60,7 +61,8 @@ def measure(label: str, env: dict, seconds: float = 12.0) -> None:
           f"latency median {float(median):6.2f} ms, 95% {float(p95):6.2f} ms")
 
 
-def main():
+def main(argv=None):
+    ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)  # --help; no options
     measure("bic_ros profile (16 MB SHM + UDP on 127.0.0.1)",
             apply_ros_defaults(domain_id=91, env=dict(os.environ)))
     with tempfile.NamedTemporaryFile("w", suffix=".xml", delete=False) as f:

@@ -8,6 +8,7 @@ replay < 5 ms. Prints figures only (no pass/fail); run with
 
 import numpy as np
 
+from bic_ros.cli import ArgumentParser
 from bic_ros.dmp import (
     DiscreteDMP,
     QuaternionDMP,
@@ -60,7 +61,8 @@ def on_demo_clock(dmp, trajectory, t_ref, reference):
     return expected, trajectory.y[inside], times[inside]
 
 
-def main():
+def main(argv=None):
+    ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)  # --help; no options
     t = np.arange(0.0, 3.0 + 1e-9, 0.01)
     demo = six_dof_demo(t)
     dmp = DiscreteDMP(6, 55)

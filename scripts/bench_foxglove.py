@@ -31,6 +31,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from bic_ros.cli import ArgumentParser, domain_id, positive_int
 
 REPO = Path(__file__).resolve().parents[1]
 CASES = ("without bridge", "bridge, no client", "bridge, client on camera + scene")
@@ -143,10 +144,10 @@ def run_once(case: int, rollouts: int, domain: int) -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--rollouts", type=int, default=4)
-    p.add_argument("--repeats", type=int, default=2)
-    p.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", 21)))
+    p = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--rollouts", type=positive_int, default=4)
+    p.add_argument("--repeats", type=positive_int, default=2)
+    p.add_argument("--domain", type=domain_id, default=int(os.environ.get("ROS_DOMAIN_ID", 21)))
     p.add_argument("--out", type=Path, help="also write the table (markdown) here")
     args = p.parse_args(argv)
     results = []

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from bic_ros.cli import ArgumentParser, existing_path, non_negative_int, positive_int
 from bic_ros.experiments.results import Experiment
 from bic_ros.learning.journal import ROLLOUTS_FILE
 from bic_ros.params.launch import parse_set
@@ -94,18 +95,19 @@ def bench(mode: str, demo: str, rollouts: int, overrides: dict, work: Path, exec
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--demo", help="demonstration bag (default data/demos/teacher_demo)")
-    p.add_argument("--rollouts", type=int, default=6, help="rollouts per mode (default 6)")
+    p = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--demo", type=existing_path, help="demonstration bag (default data/demos/teacher_demo)")
+    p.add_argument("--rollouts", type=positive_int, default=6, help="rollouts per mode (default 6)")
     p.add_argument("--modes", nargs="+", default=["vision", "ground_truth"],
                    choices=["vision", "ground_truth"])
     p.add_argument("--executor", choices=["graph", "inprocess"], default="graph",
                    help="graph (a bringup node graph, default) or inprocess (no DDS)")
-    p.add_argument("--domain-base", type=int, help="passed on to run_experiment.py (graph trials)")
+    p.add_argument("--domain-base", type=non_negative_int,
+                   help="passed on to run_experiment.py (graph trials)")
     p.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE")
     p.add_argument("--keep", type=Path, help="keep the run directories here instead of a temporary directory")
     args = p.parse_args(argv)
-    demo = args.demo or str(DEFAULT_DEMO)
+    demo = str(args.demo or DEFAULT_DEMO)
     domain = [] if args.domain_base is None else ["--domain-base", str(args.domain_base)]
     try:  # checked against the node schemas before anything runs: one line for a bad --set
         overrides = {f"{node}.{name}": value for node, values in parse_set(args.set, SCHEMAS).items()

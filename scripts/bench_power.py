@@ -10,11 +10,11 @@ other algorithms' updates for comparison. Each figure is the median over repeate
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 
+from bic_ros.cli import ArgumentParser, positive_int
 from bic_ros.power import ExplorationNoise, beta_from_rewards, make_optimizer
 
 N_DOFS, N_KERNELS, MEMORY = 2, 55, 8
@@ -55,9 +55,9 @@ def tell_us(opt, reward_shape: tuple[int, ...], positive: bool, repeats: int,
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=2000)
-    parser.add_argument("--steps", type=int, nargs="+", default=[500, 2300],
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=positive_int, default=2000)
+    parser.add_argument("--steps", type=positive_int, nargs="+", default=[500, 2300],
                         help="reward time steps T for the per-step figures")
     args = parser.parse_args()
     rng = np.random.default_rng(0)

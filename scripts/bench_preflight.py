@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+from bic_ros.cli import ArgumentParser, non_negative_int, positive_float, positive_int
 from bic_ros.learning.trial import node_values, search_settings, trial_setup
 from bic_ros.power.search import PolicySearch
 
@@ -27,11 +28,11 @@ REPO_DEMO = "data/demos/teacher_demo"
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
-    p.add_argument("--rollouts", type=int, default=25)
-    p.add_argument("--limit", type=float, default=0.98)
-    p.add_argument("--max-draws", type=int, default=20)
+    p = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--seeds", type=non_negative_int, nargs="+", default=[1, 2])
+    p.add_argument("--rollouts", type=positive_int, default=25)
+    p.add_argument("--limit", type=positive_float, default=0.98)
+    p.add_argument("--max-draws", type=positive_int, default=20)
     args = p.parse_args()
     logic = node_values("logic", {"bag_path": REPO_DEMO, "preflight_limit": args.limit})
     setup = trial_setup(logic)

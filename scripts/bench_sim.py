@@ -247,25 +247,32 @@ def this_checkout() -> str:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    # bic_ros.cli imported here: the --against child imports this module with another commit's bic_ros
+    from bic_ros.cli import ArgumentParser, domain_id, positive_int
+
+    p = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--against", metavar="COMMIT", help="also measure the node figures of this commit's code")
     p.add_argument("--repo", type=Path, default=SCRIPTS.parent,
                    help="git repository holding COMMIT (default: this script's checkout)")
-    p.add_argument("--domain-id", type=int, default=97, help="ROS_DOMAIN_ID of the node benchmarks")
-    p.add_argument("--repeats", type=int, default=1, help="runs of each node figure (the best is kept)")
+    p.add_argument("--domain-id", type=domain_id, default=97, help="ROS_DOMAIN_ID of the node benchmarks")
+    p.add_argument("--repeats", type=positive_int, default=1,
+                   help="runs of each node figure (the best is kept)")
     p.add_argument("--only", choices=["node"], help="node: only the floor and the node figures")
     args = p.parse_args(argv)
+    if args.against:  # refused before anything is measured
+        from bic_ros.code_at_commit import resolve
+
+        try:
+            resolve(args.against, args.repo)
+        except ValueError as err:
+            p.exit(2, f"bench_sim: {err}\n")
     if args.only is None:
         bench_restitution()
         bench_physics_controller()
         bench_render()
     floor = bench_rendering_floor()
     if args.against:
-        try:
-            bench_node_at_commit(args.against, args.domain_id, args.repo, args.repeats)
-        except ValueError as err:
-            print(f"bench_sim: {err}", file=sys.stderr)
-            return 2
+        bench_node_at_commit(args.against, args.domain_id, args.repo, args.repeats)
         print(f"--- this checkout, {this_checkout()} (after) ---", flush=True)
     _, on = bench_nodes(args.domain_id, args.repeats)
     print(f"camera on: {on:.2f}x real time = {on * floor:.2f} of the rendering floor's {1 / floor:.1f}x "

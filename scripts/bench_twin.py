@@ -17,7 +17,6 @@ are compared without their wall-clock fields: a speed change must leave them equ
 
 from __future__ import annotations
 
-import argparse
 import json
 import subprocess
 import sys
@@ -29,7 +28,8 @@ REPO = Path(__file__).resolve().parents[1]
 DEFAULT_DEMO = REPO / "data" / "demos" / "teacher_demo_realistic"
 
 
-def timed_trial(run_dir: Path, demo: Path, overrides: dict, seed: int, rollouts: int, profile: str) -> dict:
+def timed_trial(run_dir: Path | str, demo: Path | str, overrides: dict, seed: int, rollouts: int,
+                profile: str) -> dict:
     """One ground-truth trial in process, with every twin run timed."""
     from bic_ros.learning import preflight
     from bic_ros.learning.trial import run_inprocess_trial
@@ -45,8 +45,8 @@ def timed_trial(run_dir: Path, demo: Path, overrides: dict, seed: int, rollouts:
 
     preflight.ArmTwin.predict = timed_predict
     started = time.perf_counter()
-    run_inprocess_trial(run_dir, demo, overrides, seed=seed, reward="ground_truth", max_rollouts=rollouts,
-                        profile=profile)
+    run_inprocess_trial(Path(run_dir), Path(demo), overrides, seed=seed, reward="ground_truth",
+                        max_rollouts=rollouts, profile=profile)
     return {"trial_s": time.perf_counter() - started, "twin_runs": len(runs),
             "stopped_runs": sum(stopped for stopped, _ in runs),
             "stopped_s": sum(t for stopped, t in runs if stopped),
@@ -67,44 +67,50 @@ def journal(run_dir: Path) -> list[dict]:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--against", metavar="COMMIT", help="also run the trial on this commit's code, first")
-    p.add_argument("--rollouts", type=int, default=20)
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--profile", default="realistic")
-    p.add_argument("--demo", type=Path, default=DEFAULT_DEMO)
-    p.add_argument("--set", action="append", default=None, metavar="NODE.PARAM=VALUE",
-                   help="overrides (default: power.anneal_beta=false)")
-    p.add_argument("--child", type=Path, help=argparse.SUPPRESS)  # run dir of a child run: JSON out
-    args = p.parse_args(argv)
+    # bic_ros imported here: the --against child imports this module with another commit's bic_ros
+    import argparse
+
+    from bic_ros.cli import ArgumentParser, existing_path, non_negative_int, positive_int
     from bic_ros.params.launch import parse_set
     from bic_ros.params.nodes import SCHEMAS
-
+    from bic_ros.params.profiles import profile_names
     from bic_ros.params.schema import ParameterError
 
+    p = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--against", metavar="COMMIT", help="also run the trial on this commit's code, first")
+    p.add_argument("--rollouts", type=positive_int, default=20)
+    p.add_argument("--seed", type=non_negative_int, default=1)
+    p.add_argument("--profile", default="realistic", choices=profile_names())
+    p.add_argument("--demo", type=existing_path, default=DEFAULT_DEMO)
+    p.add_argument("--set", action="append", default=None, metavar="NODE.PARAM=VALUE",
+                   help="overrides (default: power.anneal_beta=false)")
+    args = p.parse_args(argv)
     try:
         overrides = parse_set(args.set if args.set is not None else ["power.anneal_beta=false"], SCHEMAS)
     except ParameterError as err:
         p.exit(2, f"bench_twin: {err}\n")
+    if args.against:
+        from bic_ros.code_at_commit import resolve
+
+        try:
+            commit = resolve(args.against)
+        except ValueError as err:
+            p.exit(2, f"bench_twin: {err}\n")
     trial = (args.demo.resolve(), overrides, args.seed, args.rollouts, args.profile)
-    if args.child:
-        print(json.dumps(timed_trial(args.child, *trial)))
-        return 0
     print(f"trial: seed {args.seed}, {args.rollouts} rollouts, profile {args.profile}, ground-truth reward, "
           f"in process, {overrides}, demonstration {args.demo}", flush=True)
     with tempfile.TemporaryDirectory(prefix="bench_twin_") as tmp:
         before_dir, after_dir = Path(tmp) / "before", Path(tmp) / "after"
         if args.against:
-            from bic_ros.code_at_commit import environment, exported_commit, resolve
+            from bic_ros.code_at_commit import environment, exported_commit
 
-            with exported_commit(args.against) as tree:
-                command = [sys.executable, str(Path(__file__).resolve()), "--child", str(before_dir),
-                           "--rollouts", str(args.rollouts), "--seed", str(args.seed),
-                           "--profile", args.profile, "--demo", str(args.demo.resolve()),
-                           *[f"--set={s}" for s in args.set or []]]
-                done = subprocess.run(command, cwd=tree, env=environment(tree), check=True,
-                                      capture_output=True, text=True)
-            report(f"commit {resolve(args.against)[:12]} (before)", json.loads(done.stdout.splitlines()[-1]))
+            with exported_commit(commit) as tree:
+                child = (f"import json, sys; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r}); "
+                         "import bench_twin as b; print(json.dumps(b.timed_trial(*json.loads(sys.argv[1]))))")
+                arguments = json.dumps([str(before_dir), str(trial[0]), *trial[1:]])
+                done = subprocess.run([sys.executable, "-c", child, arguments], cwd=tree,
+                                      env=environment(tree), check=True, capture_output=True, text=True)
+            report(f"commit {commit[:12]} (before)", json.loads(done.stdout.splitlines()[-1]))
         report("this checkout", timed_trial(after_dir, *trial))
         if args.against:
             same = journal(before_dir) == journal(after_dir)

@@ -28,13 +28,13 @@ two measured distances and whether both found the same crossings; timing is give
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import time
 
 import numpy as np
 
+from bic_ros.cli import ArgumentParser, positive_int
 from bic_ros.vision import (CameraIntrinsics, DetectorParams, EpisodeDetector, KalmanParams, MotionModel,
                             Outcome)
 from bic_ros.vision.synthetic import SyntheticScene, render_swing, swing_through_rim, true_crossing
@@ -358,17 +358,17 @@ def kinect_section(tosses):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--swings", type=int, default=100)
-    parser.add_argument("--tosses", type=int, default=16)
-    parser.add_argument("--timing-frames", type=int, default=300)
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--swings", type=positive_int, default=100)
+    parser.add_argument("--tosses", type=positive_int, default=16)
+    parser.add_argument("--timing-frames", type=positive_int, default=300)
     parser.add_argument("--no-sim", action="store_true", help="skip the simulator-rendered section")
     parser.add_argument("--no-synthetic", action="store_true", help="skip the synthetic-frame section")
     parser.add_argument("--kinect", action="store_true",
                         help="also run the simulator's tosses through the realistic profile's Kinect effects")
     parser.add_argument("--kinect-cost", action="store_true",
                         help="only the CPU per frame of each Kinect effect (--tosses, --rounds)")
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--rounds", type=positive_int, default=3)
     args = parser.parse_args()
     if args.kinect_cost:
         kinect_cost_section(args)

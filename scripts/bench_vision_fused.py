@@ -26,7 +26,6 @@ rim, looking down) see of the ball 5 cm above the rim, 3 cm in x and 5 cm in y o
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import re
@@ -36,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bic_ros.cli import ArgumentParser, non_negative_int
 from bic_ros.experiments.free_space_tosses import measure_fused, random_toss, render_toss, undisturbed
 from bic_ros.kuka_fri_sim.camera import SIDE_KINECT, KinectSpec
 from bic_ros.kuka_fri_sim.kinect_effects import KinectEffects
@@ -207,14 +207,17 @@ def realistic_section(count, seed):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tosses", type=int, default=210, help="tosses of sections 1-5 (0: skip them)")
-    parser.add_argument("--phase-tosses", type=int, default=60)
-    parser.add_argument("--seed", type=int, default=19)
-    parser.add_argument("--kinect", type=int, default=0, metavar="N",
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tosses", type=non_negative_int, default=210,
+                        help="tosses of sections 1-5 (0: skip them)")
+    parser.add_argument("--phase-tosses", type=non_negative_int, default=60)
+    parser.add_argument("--seed", type=non_negative_int, default=19)
+    parser.add_argument("--kinect", type=non_negative_int, default=0, metavar="N",
                         help="also N tosses through the realistic profile's Kinect effects")
     parser.add_argument("--save-views", type=Path, metavar="DIR", help="only write the placements' views")
     args = parser.parse_args()
+    if args.save_views and args.save_views.exists() and not args.save_views.is_dir():
+        parser.error(f"--save-views {args.save_views} is a file, not a directory")
     if args.save_views:
         save_views(args.save_views)
         return

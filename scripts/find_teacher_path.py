@@ -35,7 +35,6 @@ tested on fresh perturbations at several eps and hand variations and saved with 
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
@@ -43,6 +42,8 @@ from pathlib import Path
 import cma
 import numpy as np
 
+from bic_ros.cli import (ArgumentParser, existing_path, non_negative_float, non_negative_int,
+                          positive_float, positive_int)
 from bic_ros.kuka_fri_sim import BallInCupSim
 from bic_ros.kuka_fri_sim.teacher import TeacherPath, demonstrate
 from bic_ros.learning.trial import node_values
@@ -208,25 +209,25 @@ def robust_stage(evaluator, args, z1, centre):
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--popsize", type=int, default=12)
-    p.add_argument("--nominal-evals", type=int, default=600, help="stage 1 budget (rollouts)")
-    p.add_argument("--robust-evals", type=int, default=4800,
+    p = ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--seed", type=non_negative_int, default=1)
+    p.add_argument("--popsize", type=positive_int, default=12)
+    p.add_argument("--nominal-evals", type=positive_int, default=600, help="stage 1 budget (rollouts)")
+    p.add_argument("--robust-evals", type=non_negative_int, default=4800,
                    help="stage 2 budget (rollouts, = candidates x trials); 0 = no stage 2: the stage 1 "
                         "optimum is the result")
-    p.add_argument("--trials", type=int, default=8, help="perturbed trials per candidate")
-    p.add_argument("--eps", type=float, default=0.015, help="stage 2 relative parameter noise")
-    p.add_argument("--ball-noise", type=float, default=0.001, help="ball offset std, m")
-    p.add_argument("--robust-sigma", type=float, default=0.15, help="stage 2 initial step")
-    p.add_argument("--start", type=Path,
+    p.add_argument("--trials", type=positive_int, default=8, help="perturbed trials per candidate")
+    p.add_argument("--eps", type=non_negative_float, default=0.015, help="stage 2 relative parameter noise")
+    p.add_argument("--ball-noise", type=non_negative_float, default=0.001, help="ball offset std, m")
+    p.add_argument("--robust-sigma", type=positive_float, default=0.15, help="stage 2 initial step")
+    p.add_argument("--start", type=existing_path,
                    help="continue stage 2 from this saved path (stage 1 is skipped)")
-    p.add_argument("--test-trials", type=int, default=40)
+    p.add_argument("--test-trials", type=non_negative_int, default=40)
     p.add_argument("--profile", default=DEFAULT_PROFILE, choices=profile_names(),
                    help="simulation profile whose arm, scene and hand perform the candidates")
-    p.add_argument("--max-joint-speed", type=float, default=MAX_SPEED_RATIO,
+    p.add_argument("--max-joint-speed", type=positive_float, default=MAX_SPEED_RATIO,
                    help="the joint speed (fraction of rated) above which a demonstration is penalised")
-    p.add_argument("--max-joint-position", type=float, default=MAX_POSITION_RATIO,
+    p.add_argument("--max-joint-position", type=positive_float, default=MAX_POSITION_RATIO,
                    help="the joint angle (fraction of its software limit) above which a demonstration is "
                         "penalised (1: none before the KRC's stop)")
     p.add_argument("--free-space", action="store_true",
@@ -237,6 +238,10 @@ def main(argv=None) -> int:
                         "reference_path_PROFILE.yaml (another profile), reference_path_free_space*.yaml")
     args = p.parse_args(argv)
     args.out = args.out or TEACHER_PATHS_DIR / teacher_path_file(args.profile, args.free_space)
+    try:  # read before the search starts: a malformed start path is one line
+        start = None if args.start is None else TeacherPath.load(args.start)
+    except ValueError as err:
+        p.error(" ".join(str(err).split()))
     wall = time.perf_counter()
     evaluator = Evaluator(args.ball_noise, args.profile, args.free_space, args.max_joint_speed,
                           args.max_joint_position)
@@ -248,12 +253,11 @@ def main(argv=None) -> int:
         centre = np.insert(plane, 1, 0.0, axis=1)
 
     started_from = None
-    if args.start is None:
+    if start is None:
         print(f"stage 1: nominal cost, CMA-ES popsize {args.popsize}, budget {args.nominal_evals}")
         z1, f1 = search(evaluator, lambda x, g: evaluator.run(x)[1], np.zeros(centre.size), 0.5,
                         args.nominal_evals, args.popsize, args.seed, "nominal", centre=centre)
     else:
-        start = TeacherPath.load(args.start)
         started_from = start.meta
         z1 = (np.ravel(start.strokes) - np.ravel(centre)) / 0.1
         f1 = evaluator.run(to_params(z1, centre))[1]

@@ -13,12 +13,15 @@ import argparse
 import sys
 from pathlib import Path
 
+from mcap.exceptions import McapError
+
+from bic_ros.cli import ArgumentParser, existing_path
 from bic_ros.experiments.figures import bridge_snapshot
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("mcap", type=Path, help="an MCAP file of the Foxglove bridge")
+    p = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("mcap", type=existing_path, help="an MCAP file of the Foxglove bridge")
     p.add_argument("out", type=Path, help="the PNG to write")
     args = p.parse_args(argv)
     if not args.mcap.is_file():
@@ -26,7 +29,7 @@ def main(argv=None) -> int:
         return 2
     try:
         print(bridge_snapshot(args.mcap, args.out))
-    except (KeyError, ValueError) as err:  # a file without the bridge's channels
+    except (KeyError, ValueError, McapError) as err:  # not MCAP, or a file without the bridge's channels
         print(f"foxglove_snapshot: {args.mcap}: not a bridge recording ({err})", file=sys.stderr)
         return 2
     return 0

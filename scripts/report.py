@@ -23,17 +23,19 @@ import argparse
 import sys
 from pathlib import Path
 
+from bic_ros.cli import ArgumentParser, non_negative_float, positive_int
 from bic_ros.experiments.report import is_run_dir, write_report, write_run_report
 from bic_ros.experiments.results import ResultsError
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("results", nargs="+", type=Path,
                    help="results directories of scripts/run_experiment.py, or one run directory")
     p.add_argument("--out", type=Path, help="report directory (default <parent of the first>/report)")
-    p.add_argument("--replays", type=int, default=20, help="replays of the learned DMP for Figure 33")
-    p.add_argument("--ball-noise", type=float, default=0.005,
+    p.add_argument("--replays", type=positive_int, default=20,
+                   help="replays of the learned DMP for Figure 33")
+    p.add_argument("--ball-noise", type=non_negative_float, default=0.005,
                    help="std of the ball's horizontal start offset between replays, m (default 0.005)")
     args = p.parse_args(argv)
     try:

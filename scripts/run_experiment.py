@@ -28,19 +28,21 @@ import os
 import sys
 from pathlib import Path
 
+from bic_ros.cli import ArgumentParser, non_negative_int, positive_float, positive_int
 from bic_ros.experiments.config import EXECUTORS
 from bic_ros.experiments.runner import BACKENDS, run_experiments
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--config", type=Path, required=True, action="append",
                    help="config/experiments/<name>.yaml; repeat it to run several experiments from one queue")
     p.add_argument("--out", type=Path,
                    help="results directory (default runs/experiments/<name>); with several --config, the "
                         "directory that holds theirs (<out>/<name>)")
-    p.add_argument("--trials", type=int, help="run only the first N trials of the configuration")
-    p.add_argument("--rollouts", type=int, help="override the rollout limit (recorded in experiment.json)")
+    p.add_argument("--trials", type=positive_int, help="run only the first N trials of the configuration")
+    p.add_argument("--rollouts", type=positive_int,
+                   help="override the rollout limit (recorded in experiment.json)")
     p.add_argument("--executor", choices=EXECUTORS,
                    help="graph (a node graph per trial) or inprocess (no DDS); default: the configuration's "
                         "executor key, else graph")
@@ -50,14 +52,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="--backend ray: the cluster to join (HOST:PORT of `ray start --head`, or auto); "
                         "default: a Ray instance of this host with --jobs CPUs")
     cores = os.cpu_count() or 1
-    p.add_argument("--jobs", type=int,
+    p.add_argument("--jobs", type=positive_int,
                    help=f"trials at once (local: default 2, at most {cores}; ray: default one per CPU of "
                         "the cluster)")
-    p.add_argument("--domain-base", type=int, default=None,
+    p.add_argument("--domain-base", type=non_negative_int, default=None,
                    help="first ROS_DOMAIN_ID - 1 of the graph trials' slots (default: from the process id)")
-    p.add_argument("--retries", type=int, default=1,
+    p.add_argument("--retries", type=non_negative_int, default=1,
                    help="resume a trial that stopped without a summary this often")
-    p.add_argument("--interval", type=float, default=30.0,
+    p.add_argument("--interval", type=positive_float, default=30.0,
                    help="s between progress lines when stderr is not a tty")
     args = p.parse_args(argv)
     if args.address is not None and args.backend != "ray":

@@ -15,6 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from bic_ros.cli import ArgumentParser, positive_int
 from bic_ros.demo_bag import DemoBagError, load_demo
 from bic_ros.experiments.sensitivity import sensitivity, write_outputs
 from bic_ros.params import ParameterError
@@ -24,9 +25,10 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--profile", choices=profile_names(), default="realistic")
-    p.add_argument("--replays", type=int, default=20, help="replays per row (rollouts 0..N-1 of seed 0)")
+    p.add_argument("--replays", type=positive_int, default=20,
+                   help="replays per row (rollouts 0..N-1 of seed 0)")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--demo", type=Path, default=REPO / "data" / "demos" / "teacher_demo",
                    help="demonstration bag (default: the shipped teacher demonstration)")

@@ -17,6 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from bic_ros.cli import ArgumentParser, positive_int
 from bic_ros import exit_codes
 from bic_ros.experiments.teacher_landing import teacher_landings, write_landings
 from bic_ros.params import ParameterError
@@ -24,9 +25,9 @@ from bic_ros.params.profiles import profile_names
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--profile", choices=profile_names(), default="realistic")
-    p.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1")
+    p.add_argument("--seeds", type=positive_int, default=20, help="seeds 0..N-1")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--path-file", help="reference path instead of the profile's teacher.path_file")
     p.add_argument("--free-space", action="store_true", help="demonstrate in free space (issue 19)")

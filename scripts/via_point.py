@@ -19,13 +19,13 @@ the CPU time.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import time
 from pathlib import Path
 
 import numpy as np
 
+from bic_ros.cli import ArgumentParser, positive_float, positive_int
 from bic_ros.power.via_point import (VIA_POSITION, VIA_TIME, ViaPointTask, learning_curve,
                                      minimum_jerk)
 
@@ -77,13 +77,13 @@ def plot(path: Path, task: ViaPointTask, grid: np.ndarray, mean_costs: dict[str,
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--rollouts", type=int, default=1000)
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=positive_int, default=10)
+    parser.add_argument("--rollouts", type=positive_int, default=1000)
     parser.add_argument("--algorithms", nargs="+", default=list(LABELS), choices=list(LABELS))
-    parser.add_argument("--converge-factor", type=float, default=5.0,
+    parser.add_argument("--converge-factor", type=positive_float, default=5.0,
                         help="cost criterion: J(theta) <= factor x J*")
-    parser.add_argument("--via-tolerance", type=float, default=0.005,
+    parser.add_argument("--via-tolerance", type=positive_float, default=0.005,
                         help="via-point criterion: |y(0.3 s) - 0.25| <= tolerance")
     parser.add_argument("--out", type=Path, default=Path("runs/via_point"))
     args = parser.parse_args()

@@ -17,6 +17,7 @@ import json
 import sys
 from pathlib import Path
 
+from bic_ros.cli import ArgumentParser
 from bic_ros.exit_codes import BAD_INPUT
 from bic_ros.experiments.vision_accuracy import MARKDOWN_HEADER, TRIAL_HEADER, trial_row, vision_accuracy
 from bic_ros.learning.journal import JournalError, read_records
@@ -41,7 +42,7 @@ def per_trial(journal: Path) -> str:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("results", nargs="+", type=Path, help="results directories or run directories")
     p.add_argument("--compared", action="store_true",
                    help="also a row of the second detector (the experiment's compare_vision), same rollouts")

@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 from bic_ros import exit_codes
+from bic_ros.cli import ArgumentParser, positive_int
 from bic_ros.learning.journal import EARLIER_DEFAULTS, JournalError, read_trial
 from bic_ros.params import CONFIG_DIR, SCHEMAS, ParameterError, load_config_dir, parse_set
 from bic_ros.params.free_space import FREE_SPACE, with_free_space
@@ -85,14 +86,14 @@ def _on_signal(signum, _frame):
 
 
 def parse_args(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--headless", action="store_true",
                    help="no MuJoCo viewer window (implied without a display)")
-    p.add_argument("--rollouts", type=int, help="maximum learning rollouts (default 150)")
+    p.add_argument("--rollouts", type=positive_int, help="maximum learning rollouts (default 150)")
     p.add_argument("--demo", type=Path,
                    help="demonstration bag; default: record a fresh one with the simulated teacher")
     p.add_argument("--record-only", action="store_true", help="record a demonstration and stop")
-    p.add_argument("--demo-attempts", type=int, default=5,
+    p.add_argument("--demo-attempts", type=positive_int, default=5,
                    help="record up to this many demonstrations (new hand tremor each) until one lands "
                         "the ball")
     p.add_argument("--realtime", action="store_true",
@@ -132,8 +133,6 @@ def parse_args(argv=None):
     p.add_argument("--config-dir", type=Path, default=CONFIG_DIR,
                    help="where <node>.yaml params files are read from (default: the shipped configuration)")
     args = p.parse_args(argv)
-    if args.rollouts is not None and args.rollouts < 1:
-        p.error("--rollouts must be >= 1")
     if args.robot == "external" and (args.record_only or not (args.demo or args.resume)):
         p.error("--robot external learns from a given demonstration: pass --demo BAG (record one with the "
                 "recorder node against the robot) or --resume RUN_DIR")
@@ -373,8 +372,13 @@ def check_inputs(args, overrides: dict[str, dict]) -> dict:
     for flag, default in DEFAULTS.items():
         if getattr(args, flag) is None:
             setattr(args, flag, default)
-    if args.demo and not args.demo.exists():
-        raise BringupError(exit_codes.BAD_INPUT, f"bringup: demonstration bag {args.demo} does not exist")
+    if args.demo:  # read now: a path that is not a demonstration bag is refused before a node starts
+        from bic_ros.demo_bag import DemoBagError, load_demo
+
+        try:
+            load_demo(args.demo)
+        except DemoBagError as err:
+            raise BringupError(exit_codes.BAD_INPUT, f"bringup: {err}") from None
     if args.run_dir and (args.run_dir / "trial.json").exists():
         raise BringupError(exit_codes.BAD_INPUT, f"bringup: {args.run_dir} already holds a trial; "
                                                  f"continue it with --resume {args.run_dir}")

@@ -273,7 +273,7 @@ def read_raw(path, _seen=()) -> dict:
     try:
         raw = yaml_values.load(path.read_text())
     except yaml.YAMLError as err:
-        raise ConfigError(f"{path} is not valid YAML: {err}") from None
+        raise ConfigError(f"{path} is not valid YAML: {yaml_values.one_line(err)}") from None
     if not isinstance(raw, dict):
         raise ConfigError(f"{path}: an experiment configuration must be a YAML mapping")
     if "extends" not in raw:
@@ -299,7 +299,8 @@ def load_config(path) -> ExperimentConfig:
 def resolve_demo(demo: str, repo: Path, profile: str = DEFAULT_PROFILE, free_space: bool = False
                  ) -> Path | str:
     """``record``/``synthetic`` as they are; ``shipped`` the bag of :data:`SHIPPED_DEMOS` for ``profile``
-    and ``free_space``; a bag path made absolute against the repository."""
+    and ``free_space``; a bag path made absolute against the repository and read (:class:`ConfigError`
+    for a path that is not a demonstration bag)."""
     if demo in DEMO_MODES:
         return demo
     if demo == SHIPPED:
@@ -313,4 +314,10 @@ def resolve_demo(demo: str, repo: Path, profile: str = DEFAULT_PROFILE, free_spa
     if not path.exists():
         raise ConfigError(f"demonstration bag {path} does not exist (record one with "
                           "'python scripts/bringup.py --record-only' or use demo: record)")
+    from bic_ros.demo_bag import DemoBagError, load_demo
+
+    try:  # read now, so that a path that is no demonstration is refused before a trial starts
+        load_demo(path)
+    except DemoBagError as err:
+        raise ConfigError(str(err)) from None
     return path

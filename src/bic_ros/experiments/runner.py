@@ -661,6 +661,7 @@ def plan_experiments(config_paths: list[Path], out: Path | None, trials: int | N
             config = config.with_rollouts(rollouts)
         if executor is not None:
             config = config.with_executor(executor)
+        resolve_demo(config.demo, REPO, config.profile, config.free_space)  # before a directory is made
         if out is None:
             target = REPO / "runs" / "experiments" / config.name
         else:  # one config: its results directory; several: their parent

@@ -11,11 +11,11 @@ within ``--timeout`` seconds, 2 when its type cannot be decoded here.
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import sys
 import time
 
+from bic_ros.cli import ArgumentParser, non_negative_float, non_negative_int
 from bic_ros.ros_env import apply_ros_defaults
 from bic_ros.msg_yaml import DEFAULT_TRUNCATE_LENGTH, is_message, message_to_yaml
 
@@ -103,21 +103,28 @@ def wait_for_type(node, executor, topic: str, timeout: float) -> str:
 
 
 def parse_args(argv=None):
-    p = argparse.ArgumentParser(prog="echo.py", description="Print messages of a ROS 2 topic as YAML, "
+    p = ArgumentParser(prog="echo.py", description="Print messages of a ROS 2 topic as YAML, "
                                                             "like 'ros2 topic echo'.")
     p.add_argument("topic", help="topic name, e.g. /logic/episode")
     p.add_argument("--once", action="store_true", help="print the first message and exit")
-    p.add_argument("--count", type=int, default=0, metavar="N", help="exit after N messages")
+    p.add_argument("--count", type=non_negative_int, default=0, metavar="N", help="exit after N messages")
     p.add_argument("--field", help="print only this (dotted) field, e.g. pose.position")
     p.add_argument("--no-arr", action="store_true", help="summarise array fields")
     p.add_argument("--no-str", action="store_true", help="summarise string fields")
     p.add_argument("--full-length", "-f", action="store_true", help="do not truncate arrays and strings")
-    p.add_argument("--truncate-length", "-l", type=int, default=DEFAULT_TRUNCATE_LENGTH)
-    p.add_argument("--timeout", type=float, default=30.0,
+    p.add_argument("--truncate-length", "-l", type=non_negative_int, default=DEFAULT_TRUNCATE_LENGTH)
+    p.add_argument("--timeout", type=non_negative_float, default=30.0,
                    help="seconds to wait for the topic to appear (0 = forever; default 30)")
     args = p.parse_args(argv)
-    if args.count < 0 or args.truncate_length < 0:
-        p.error("--count and --truncate-length must be non-negative")
+    args.topic = args.topic if args.topic.startswith("/") else "/" + args.topic
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
+    try:  # before a node exists: a name no publisher can have is not waited for
+        validate_full_topic_name(args.topic)
+    except InvalidTopicNameException as err:
+        reason = str(err).splitlines()[0].removeprefix("Invalid topic name: ").rstrip(":")
+        p.error(f"{args.topic!r} is not a topic name: {reason}")
     if args.once:
         args.count = 1
     return args
@@ -131,7 +138,7 @@ def main(argv=None) -> int:
 
     field = [f for f in (args.field or "").split(".") if f] or None
     truncate = None if args.full_length else args.truncate_length
-    topic = args.topic if args.topic.startswith("/") else "/" + args.topic
+    topic = args.topic
     rclpy.init()
     node = rclpy.create_node(f"bic_ros_echo_{abs(hash((time.time(), id(args)))) % 10**8}")
     executor = SingleThreadedExecutor()

@@ -43,7 +43,8 @@ def parse_set(items: list[str], schemas: dict[str, NodeSchema]) -> dict[str, dic
         try:
             value = yaml_values.load(text)
         except yaml.YAMLError as err:
-            raise ParameterError(f"--set {item}: the value is not YAML ({_one_line(err)})") from None
+            raise ParameterError(f"--set {item}: the value is not YAML "
+                                 f"({yaml_values.one_line(err)})") from None
         overrides.setdefault(node, {})[name] = check_override(node, name, value, schemas)
     return overrides
 
@@ -62,9 +63,9 @@ def load_params_file(path: Path, schema: NodeSchema) -> dict[str, Value]:
     try:
         raw = yaml_values.load(Path(path).read_text())
     except OSError as err:
-        raise ParameterError(f"params file {path}: {_one_line(err)}") from None
+        raise ParameterError(f"params file {path}: {yaml_values.one_line(err)}") from None
     except yaml.YAMLError as err:
-        raise ParameterError(f"params file {path} is not valid YAML: {_one_line(err)}") from None
+        raise ParameterError(f"params file {path} is not valid YAML: {yaml_values.one_line(err)}") from None
     if raw is None:
         return {}
     if not isinstance(raw, dict):
@@ -94,7 +95,3 @@ def load_config_dir(config_dir: Path, schemas: dict[str, NodeSchema]) -> dict[st
     paths = {node: Path(config_dir) / f"{node}.yaml" for node in schemas}
     return {node: load_params_file(path, schemas[node]) if path.exists() else {}
             for node, path in paths.items()}
-
-
-def _one_line(err: Exception) -> str:
-    return " ".join(str(err).split())

@@ -26,3 +26,8 @@ _Loader.add_implicit_resolver("tag:yaml.org,2002:float",
 def load(text: str) -> Any:
     """The document in ``text`` (YAML 1.1 safe schema, plus ``1e-5`` as a float)."""
     return yaml.load(text, Loader=_Loader)  # noqa: S506 - a subclass of SafeLoader
+
+
+def one_line(err: Exception) -> str:
+    """An error's text on one line (PyYAML's messages span several: the problem, then where)."""
+    return " ".join(str(err).split())
