@@ -69,7 +69,7 @@ def run_with_cpu(cmd: list[str], out: Path) -> tuple[int, dict[str, float], int]
 
 
 def bench(mode: str, demo: str, rollouts: int, overrides: dict, work: Path, executor: str,
-          domain_base: list[str]) -> dict:
+          domain_base: list[str], kept: bool = False) -> dict:
     config = {"name": f"bench_{mode}", "trials": 1, "first_seed": 1, "rollouts": rollouts, "reward": mode,
               "demo": demo, "set": dict(overrides), "executor": executor}
     if mode == "ground_truth":
@@ -82,7 +82,8 @@ def bench(mode: str, demo: str, rollouts: int, overrides: dict, work: Path, exec
                                         "--retries", "0", *domain_base], work / mode)
     wall = time.monotonic() - started
     if code != 0:
-        raise SystemExit(f"bench_learning: the {mode} trial failed; see {work / mode}")
+        where = f"see {work / mode}" if kept else "run again with --keep DIR to keep its logs"
+        raise SystemExit(f"bench_learning: the {mode} trial failed (exit code {code}); {where}")
     trial = Experiment.load(work / mode).trials[0]
     times = np.array([r["wall_time"] for r in trial.rollouts])
     sim = np.array([r["sim_time"] for r in trial.rollouts])
@@ -117,8 +118,8 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="bench_learning_") as tmp:
         work = args.keep or Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
-        results = [bench(mode, demo, args.rollouts, overrides, work, args.executor, domain)
-                   for mode in args.modes]
+        results = [bench(mode, demo, args.rollouts, overrides, work, args.executor, domain,
+                         kept=args.keep is not None) for mode in args.modes]
     print(f"\ndemonstration: {demo}; {args.rollouts} rollouts per mode, one trial at a time, "
           f"executor {args.executor}")
     print(f"{'mode':<14}{'rollouts':>9}{'s/rollout':>11}{'max s':>8}{'sim s':>8}{'per min':>9}"

@@ -61,7 +61,8 @@ def inputs(tmp_path_factory) -> dict[str, Path]:
     (root / "a_file").write_text("")
     (root / "broken.yaml").write_text("name: x\ntrials: [1, 2\n")
     (root / "demo_not_a_bag.yaml").write_text(
-        f"name: bad_demo\ntrials: 1\nfirst_seed: 1\nrollouts: 2\nreward: vision\ndemo: {root / 'not_a_bag'}\n")
+        "name: bad_demo\ntrials: 1\nfirst_seed: 1\nrollouts: 2\nreward: vision\n"
+        f"demo: {root / 'not_a_bag'}\n")
     return {p.stem: p for p in root.iterdir()}
 
 
