@@ -351,6 +351,10 @@ def test_report_renders_every_figure_and_the_tables_from_the_run_directories(tmp
     assert "p, H_a: μ_A,0 > μ_B,0" in text and "0.004647" in text
     assert "- **ablation (in process)** (ablation test): learned 0/1" in text
     assert "baseline case_a (in process) on the same seeds: 1/1, 12.0, 6.0" in text  # its executor's case_a
+    # 1 of 1 learned against 0 of 1: P(the baseline holds the one learned trial) = 1/2; one trial a
+    # side has no t-test, and no learned ablation trial no rollouts to compare
+    assert ("Table 3's tests against it: p = – that the baseline learns more often (Fisher exact p = 0.5), "
+            "p = – that the ablation needs more rollouts to converge.") in text
     rows = (tmp_path / "out" / "safety_rollouts.csv").read_text().splitlines()
     assert len(rows) == 1 + (12 + 20 + 10) + (8 + 10) + 12 + 12 + 8  # header + every executed rollout
     crossings = (tmp_path / "out" / "crossings.csv").read_text().splitlines()

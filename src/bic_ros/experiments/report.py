@@ -391,6 +391,10 @@ def _ablation_section(experiments) -> list[str]:
             text += (f"; baseline {base.label} on the same seeds: {b.learned}/{b.trials}, "
                      f"{_f(b.mean_to_converge)}, {_f(b.mean_after_first)}, {_f(bs.speed[2], '.2f')}, "
                      f"{bs.stops}")
+            learns, slower = thesis_tests(same, e), thesis_tests(e, same)  # Table 3's tests, one-sided
+            text += (f"; Table 3's tests against it: p = {_p(learns.p_learned)} that the baseline learns more "
+                     f"often (Fisher exact p = {_p(learns.p_fisher)}), p = {_p(slower.p_rollouts)} that "
+                     f"the ablation needs more rollouts to converge")
         else:
             text += f"; baseline {e.config['baseline']} not among the results given"
         lines.append(text + ".")
