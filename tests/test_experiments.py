@@ -369,6 +369,17 @@ def test_report_renders_every_figure_and_the_tables_from_the_run_directories(tmp
     assert "| ablation (in process) | 1 | 2 | 1.0 min | 12 | 12.0 | not recorded | inprocess | 3.00 |" in text
 
 
+@pytest.mark.parametrize("problem", ["missing demonstration", "no replays"])
+def test_a_report_refused_writes_nothing(tmp_path, swing_bag, problem):
+    """a results directory whose demonstration is gone, or --replays 0 -> ValueError, no report directory"""
+    bag = tmp_path / "gone" if problem == "missing demonstration" else swing_bag
+    a = write_experiment(tmp_path / "a", "case_a", {1: converging(6, 12)}, case="A", demo_bag=bag,
+                         n_params=BallInCupPolicy(load_demo(swing_bag), 55).theta0.size)
+    with pytest.raises(ValueError, match="is missing" if problem == "missing demonstration" else "n_replays"):
+        write_report([a], tmp_path / "out", n_replays=0 if problem == "no replays" else 2)
+    assert not (tmp_path / "out").exists()
+
+
 # -- the runner -------------------------------------------------------------------------------------------
 
 def leftover_processes(domain_id: int) -> list[int]:

@@ -74,9 +74,11 @@ def write_report(paths, out_dir=None, *, n_replays: int = 20, ball_position_nois
     experiments = [Experiment.load(p) for p in paths]
     if not experiments:
         raise ValueError("no results directories given")
+    if n_replays < 1 or not ball_position_noise >= 0:
+        raise ValueError(f"need n_replays >= 1 and ball_position_noise >= 0, got {n_replays}, "
+                         f"{ball_position_noise}")
     out = Path(out_dir) if out_dir else experiments[0].path.parent / "report"
     fig_dir = out / "figures"
-    fig_dir.mkdir(parents=True, exist_ok=True)
     by_case = {}  # Table 3 and the figures: the first results directory given of each case
     for e in experiments:
         if e.case:
@@ -89,6 +91,7 @@ def write_report(paths, out_dir=None, *, n_replays: int = 20, ball_position_nois
     demo = load_demo(bag)
     policy = BallInCupPolicy(demo, trial_cfg.get("n_kernels", 55),
                              perturbed=trial_cfg.get("perturbed", PLANE_DOFS))
+    fig_dir.mkdir(parents=True, exist_ok=True)  # only once the inputs are known to be good
     lines = ["# bic_ros experiments: thesis chapter 6 in simulation", "",
              "Results: "
              + ", ".join(f"`{e.path}` ({e.label}, {len(e.trials)} trials)" for e in experiments), "",
@@ -392,9 +395,9 @@ def _ablation_section(experiments) -> list[str]:
                      f"{_f(b.mean_to_converge)}, {_f(b.mean_after_first)}, {_f(bs.speed[2], '.2f')}, "
                      f"{bs.stops}")
             learns, slower = thesis_tests(same, e), thesis_tests(e, same)  # Table 3's tests, one-sided
-            text += (f"; Table 3's tests against it: p = {_p(learns.p_learned)} that the baseline learns more "
-                     f"often (Fisher exact p = {_p(learns.p_fisher)}), p = {_p(slower.p_rollouts)} that "
-                     f"the ablation needs more rollouts to converge")
+            text += (f"; Table 3's tests against it: p = {_p(learns.p_learned)} that the baseline learns "
+                     f"more often (Fisher exact p = {_p(learns.p_fisher)}), p = {_p(slower.p_rollouts)} "
+                     f"that the ablation needs more rollouts to converge")
         else:
             text += f"; baseline {e.config['baseline']} not among the results given"
         lines.append(text + ".")
