@@ -37,15 +37,21 @@ class Replay:
     miss: float | None
 
 
+def check_replay_arguments(n_replays: int, ball_position_noise: float, hold_time: float = 0.0) -> None:
+    """ValueError unless ``n_replays >= 1``, ``ball_position_noise >= 0`` and ``hold_time >= 0`` (a
+    caller that writes before it replays checks first)."""
+    if n_replays < 1 or not ball_position_noise >= 0 or not hold_time >= 0:
+        raise ValueError(f"need n_replays >= 1, ball_position_noise >= 0 and hold_time >= 0, got "
+                         f"{n_replays}, {ball_position_noise}, {hold_time}")
+
+
 def replay_learned_dmp(demo: Demo, n_replays: int = 20, ball_position_noise: float = 0.005,
                        n_kernels: int = 55, hold_time: float = 1.5, cycle_time: float = 0.01,
                        profile: str = DEFAULT_PROFILE, perturbed: Sequence[str] = PLANE_DOFS
                        ) -> tuple[CommandedTrajectory, list[Replay]]:
     """Run the learned DMP ``n_replays`` times under simulation ``profile``; returns the commanded
     trajectory and the replays. ``perturbed``: the trial's DoFs (with x, free space: the x DMP too)."""
-    if n_replays < 1 or ball_position_noise < 0 or hold_time < 0:
-        raise ValueError(f"need n_replays >= 1, ball_position_noise >= 0 and hold_time >= 0, got "
-                         f"{n_replays}, {ball_position_noise}, {hold_time}")
+    check_replay_arguments(n_replays, ball_position_noise, hold_time)
     commanded = BallInCupPolicy(demo, n_kernels, perturbed=perturbed).trajectory(None, cycle_time)
     values = {**FRI_SIM.defaults(), **load_profile(profile, SCHEMAS).get("fri_sim", {}),
               "cycle_time": cycle_time, "ball_position_noise": ball_position_noise, "camera_enabled": False}

@@ -19,7 +19,7 @@ import numpy as np
 
 from bic_ros.demo_bag import load_demo
 from bic_ros.experiments import figures, preflight_figure
-from bic_ros.experiments.replay import miss_statistics, replay_learned_dmp
+from bic_ros.experiments.replay import check_replay_arguments, miss_statistics, replay_learned_dmp
 from bic_ros.params.profiles import DEFAULT_PROFILE
 from bic_ros.experiments.results import Experiment, TrialRun
 from bic_ros.experiments.stats import (MEASURED_DT, THESIS_P_VALUES, THESIS_TABLE2, THESIS_TABLE3,
@@ -74,9 +74,7 @@ def write_report(paths, out_dir=None, *, n_replays: int = 20, ball_position_nois
     experiments = [Experiment.load(p) for p in paths]
     if not experiments:
         raise ValueError("no results directories given")
-    if n_replays < 1 or not ball_position_noise >= 0:
-        raise ValueError(f"need n_replays >= 1 and ball_position_noise >= 0, got {n_replays}, "
-                         f"{ball_position_noise}")
+    check_replay_arguments(n_replays, ball_position_noise)  # the figures are written before the replays
     out = Path(out_dir) if out_dir else experiments[0].path.parent / "report"
     fig_dir = out / "figures"
     by_case = {}  # Table 3 and the figures: the first results directory given of each case
