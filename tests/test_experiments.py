@@ -662,3 +662,15 @@ def test_a_shipped_demonstration_is_the_one_recorded_by_the_teacher_of_the_exper
         not np.array_equal(ideal_demo.position, realistic_demo.position)
     explicit = parse_config({**GOOD, "demo": "data/demos/teacher_demo", "profile": "realistic"})
     assert resolve_demo(explicit.demo, REPO, explicit.profile) == demos / "teacher_demo"
+
+
+def test_the_report_shows_the_demonstration_relative_to_the_repository_that_ran_the_experiment(tmp_path):
+    """A run from a `git archive` elsewhere names its bag by the path every checkout has."""
+    from bic_ros.experiments.report import _shown
+
+    archive = tmp_path / "snaps" / "abc1234"
+    bag = archive / "data" / "demos" / "teacher_demo_realistic"
+    bag.mkdir(parents=True)
+    assert _shown(bag, archive) == "data/demos/teacher_demo_realistic"
+    assert _shown(bag, tmp_path / "elsewhere") == str(bag)  # outside both roots: as given
+    assert _shown(bag) == str(bag)

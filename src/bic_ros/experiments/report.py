@@ -38,13 +38,16 @@ FIGURES = ("fig28_uncorrelated_noise.png", "fig29_correlated_noise_beta.png",
 
 
 
-def _shown(path: Path) -> str:
-    """A path as the report shows it: relative to the working directory when inside it (a report
-    is committed and read on other machines)."""
-    try:
-        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
-    except ValueError:
-        return str(path)
+def _shown(path: Path, root: Path | None = None) -> str:
+    """A path as the report shows it (a report is committed and read on other machines): relative
+    to ``root`` (the experiment's repository, e.g. a ``git archive`` of the code that ran it) when
+    inside it, else to the working directory when inside that."""
+    for base in ([Path(root)] if root else []) + [Path.cwd()]:
+        try:
+            return str(Path(path).resolve().relative_to(base.resolve()))
+        except ValueError:
+            pass
+    return str(path)
 
 def _f(value, fmt: str = ".1f") -> str:
     return "–" if value is None else format(value, fmt)
@@ -90,10 +93,11 @@ def write_report(paths, out_dir=None, *, n_replays: int = 20, ball_position_nois
     policy = BallInCupPolicy(demo, trial_cfg.get("n_kernels", 55),
                              perturbed=trial_cfg.get("perturbed", PLANE_DOFS))
     fig_dir.mkdir(parents=True, exist_ok=True)  # only once the inputs are known to be good
+    repository = main.meta.get("repository")  # a bag of the code that ran it: shown as every checkout has it
     lines = ["# bic_ros experiments: thesis chapter 6 in simulation", "",
              "Results: "
              + ", ".join(f"`{e.path}` ({e.label}, {len(e.trials)} trials)" for e in experiments), "",
-             f"Demonstration: `{_shown(bag)}` ({demo.t[-1]:.2f} s at {demo.rate_hz:.0f} Hz; "
+             f"Demonstration: `{_shown(bag, repository)}` ({demo.t[-1]:.2f} s at {demo.rate_hz:.0f} Hz; "
              f"DMP τ = {policy.tau:.3f} s, {policy.n_kernels} kernels per DoF, {', '.join(policy.perturbed)} "
              f"perturbed: {policy.theta0.size} parameters).", ""]
     lines += _setup_section(experiments)
