@@ -4,6 +4,8 @@ fails costs one line and never the records."""
 from __future__ import annotations
 
 import hashlib
+import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -44,6 +46,20 @@ def test_report_py_reports_one_run(run_dir, tmp_path):
     text = (tmp_path / "r" / "REPORT.md").read_text()
     assert "| limit | 2 (2) |" in text and "![paths](paths.png)" in text
     assert (tmp_path / "r" / "learning_curve.png").exists()
+
+
+def test_a_trial_of_an_experiment_names_its_demonstration_relative_to_the_experiments_repository(
+        run_dir, tmp_path, monkeypatch):
+    """A trial of an experiment run from a `git archive` names its bag as every checkout has it
+    (the repository in its experiment's ``experiment.json``), from any working directory."""
+    experiment = tmp_path / "experiment"
+    shutil.copytree(run_dir, experiment / "trial_3")
+    monkeypatch.chdir(tmp_path)
+    alone = report.write_run_report(experiment / "trial_3", tmp_path / "alone").read_text()
+    assert f"demonstration `{DEMO}`." in alone  # outside an experiment: the path as recorded
+    (experiment / "experiment.json").write_text(json.dumps({"config": {}, "repository": str(REPO)}))
+    text = report.write_run_report(experiment / "trial_3", tmp_path / "in_experiment").read_text()
+    assert "demonstration `data/demos/teacher_demo`." in text
 
 
 def test_report_py_refuses_a_directory_that_is_neither_with_one_line(tmp_path):

@@ -21,7 +21,7 @@ from bic_ros.demo_bag import load_demo
 from bic_ros.experiments import figures, preflight_figure
 from bic_ros.experiments.replay import check_replay_arguments, miss_statistics, replay_learned_dmp
 from bic_ros.params.profiles import DEFAULT_PROFILE
-from bic_ros.experiments.results import Experiment, TrialRun
+from bic_ros.experiments.results import Experiment, TrialRun, experiment_repository
 from bic_ros.experiments.stats import (MEASURED_DT, THESIS_P_VALUES, THESIS_TABLE2, THESIS_TABLE3,
                                        CrossingRow, SafetyRow, crossing_rows, learning_curve,
                                        peak_cartesian_acceleration, safety_rows, summarize_catches,
@@ -534,7 +534,7 @@ def write_run_report(run_dir, out_dir=None) -> Path:
     lines = [f"# bic_ros trial `{run.path.name}`", "",
              f"Seed {run.seed}, reward from {run.trial.get('reward_source')}, "
              f"{run.trial.get('n_kernels')} kernels, "
-             f"demonstration `{_shown(run.trial.get('bag_path', ''))}`.",
+             f"demonstration `{_shown(run.trial.get('bag_path', ''), experiment_repository(run.path))}`.",
              "",
              "| outcome | rollouts (counted) | first success | converged at | best reward | final β |",
              "|---|---|---|---|---|---|",

@@ -222,6 +222,16 @@ class Experiment:
         return Experiment(self.path, self.meta, [t for t in self.trials if t.seed in wanted])
 
 
+def experiment_repository(run_dir) -> Path | None:
+    """The repository recorded by the experiment a trial's run directory belongs to (its parent's
+    ``experiment.json``), or None for a run outside an experiment or a file that cannot be read."""
+    try:
+        repository = _read_meta(Path(run_dir).parent).get("repository")
+    except ResultsError:
+        return None
+    return Path(repository) if repository else None
+
+
 def _read_meta(path: Path) -> dict:
     meta_file = path / EXPERIMENT_FILE
     if not meta_file.is_file():
