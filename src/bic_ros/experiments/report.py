@@ -49,6 +49,7 @@ def _shown(path: Path, root: Path | None = None) -> str:
             pass
     return str(path)
 
+
 def _f(value, fmt: str = ".1f") -> str:
     return "–" if value is None else format(value, fmt)
 
@@ -93,11 +94,10 @@ def write_report(paths, out_dir=None, *, n_replays: int = 20, ball_position_nois
     policy = BallInCupPolicy(demo, trial_cfg.get("n_kernels", 55),
                              perturbed=trial_cfg.get("perturbed", PLANE_DOFS))
     fig_dir.mkdir(parents=True, exist_ok=True)  # only once the inputs are known to be good
-    repository = main.meta.get("repository")  # a bag of the code that ran it: shown as every checkout has it
     lines = ["# bic_ros experiments: thesis chapter 6 in simulation", "",
              "Results: "
              + ", ".join(f"`{e.path}` ({e.label}, {len(e.trials)} trials)" for e in experiments), "",
-             f"Demonstration: `{_shown(bag, repository)}` ({demo.t[-1]:.2f} s at {demo.rate_hz:.0f} Hz; "
+             f"Demonstration: `{_shown(bag, main.repository)}` ({demo.t[-1]:.2f} s at {demo.rate_hz:.0f} Hz; "
              f"DMP τ = {policy.tau:.3f} s, {policy.n_kernels} kernels per DoF, {', '.join(policy.perturbed)} "
              f"perturbed: {policy.theta0.size} parameters).", ""]
     lines += _setup_section(experiments)

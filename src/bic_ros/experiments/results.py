@@ -208,6 +208,12 @@ class Experiment:
         return self.config.get("case")
 
     @property
+    def repository(self) -> Path | None:
+        """The checkout (or ``git archive``) whose code ran the experiment, as the runner recorded it."""
+        repository = self.meta.get("repository")
+        return Path(repository) if repository else None
+
+    @property
     def demo_bag(self) -> Path | None:
         bag = self.meta.get("demo_bag")
         return None if bag is None else Path(bag)
@@ -225,11 +231,11 @@ class Experiment:
 def experiment_repository(run_dir) -> Path | None:
     """The repository recorded by the experiment a trial's run directory belongs to (its parent's
     ``experiment.json``), or None for a run outside an experiment or a file that cannot be read."""
+    parent = Path(run_dir).parent
     try:
-        repository = _read_meta(Path(run_dir).parent).get("repository")
+        return Experiment(parent, _read_meta(parent)).repository
     except ResultsError:
         return None
-    return Path(repository) if repository else None
 
 
 def _read_meta(path: Path) -> dict:
