@@ -20,6 +20,8 @@ from bic_ros.kuka_fri_sim.sim import BallInCupSim, SimConfig
 from bic_ros.nodes.fri_sim_node import FriSimNode
 from bic_ros.nodes.qos import LATCHED
 from bic_ros.nodes.vision_node import VisionNode
+from bic_ros.vision.detector import DetectorParams, EpisodeDetector
+from bic_ros.vision.episode import VisionEpisode
 from test_vision_node import episode
 
 REPO = Path(__file__).resolve().parents[1]
@@ -84,6 +86,33 @@ def test_a_rendered_toss_is_fused_within_5_mm_of_the_truth(toss):
     assert np.hypot(result["miss_x_m"] - dx, result["miss_y_m"] - dy) < 0.005
     assert abs(result["crossing_time_s"] - t_c) < 1 / 30 and result["distance_m"] == result["miss_y_m"]
     assert result["rim_position"][2] == pytest.approx(result["ball_position"][2], abs=1e-9)
+
+
+@pytest.mark.parametrize("fused", [True, False], ids=["fused", "one camera"])
+def test_an_episode_measures_the_same_frames_alike_whenever_they_ran(toss, fused):
+    """The same frames an hour into a trial (a clock that ran on) and at its start (a trial resumed
+    in a new process) give the same numbers to the last bit; only the reported time is shifted. In
+    the clock's own seconds the Kalman steps and the views' time sync rounded differently, and the
+    free-space vision's miss differed in its last bit (0.2307318721012983 against ...84 m)."""
+    frames, _, specs = toss
+    late = 3600.000017  # whole microseconds, as the simulator stamps its frames
+    shifted = {name: [(rgb, depth, stamp + late) for rgb, depth, stamp in view]
+               for name, view in frames.items()}
+    if fused:
+        early, later = measure_fused(frames, specs), measure_fused(shifted, specs)
+    else:
+        early, later = (measure_one_camera(f[specs[0].name], specs[0]) for f in (frames, shifted))
+    assert early["outcome"] == "CROSSING", early["reason"]
+    assert later["crossing_time_s"] == pytest.approx(early["crossing_time_s"] + late, abs=1e-9)
+    assert {**later, "crossing_time_s": None} == {**early, "crossing_time_s": None}
+
+
+def measure_one_camera(frames, spec) -> dict:
+    episode = VisionEpisode(EpisodeDetector(camera_view(spec)[0], DetectorParams()))
+    episode.start()
+    for rgb, depth, stamp in frames:
+        episode.update(rgb, depth, stamp)
+    return episode.finish()
 
 
 def test_a_lost_side_camera_makes_the_toss_vision_lost(toss):

@@ -213,6 +213,48 @@ def test_a_rollouts_scene_depends_on_the_seed_and_its_index_only():
     np.testing.assert_array_equal(scene(counted, None)[0], states[0][0])
 
 
+def test_under_the_realistic_arm_a_rollout_runs_as_a_resumed_trial_runs_it():
+    """The move to the start pose ends where the KRC's positioning ends it, whatever ran before.
+
+    Under the realistic arm (joint friction, a 10 % heavier controller model, elastic joints) the
+    simulated joint PD of the move stops up to ~20 mrad off q0 after a swing, and the scene was then
+    not restored: each rollout started where the one before left the arm, and a resumed trial (a
+    new simulator at rollout k) diverged from the uninterrupted one (seed 1 of the free-space run
+    at f65a5b2, from its rollout 31 on). Now rollout 2 after rollouts 0 and 1 is, state and swing,
+    rollout 2 of a new simulator.
+    """
+    from bic_ros.kuka_fri_sim.sim import CartesianCommand
+
+    def swing(sim, rollout):
+        sim.move_to_start(wait=True)
+        m = sim.reset_ball(rollout)
+        start_state = sim.data.qpos.copy(), sim.data.qvel.copy()
+        sim.request_command_mode()
+        start, path = m.tcp_position.copy(), []
+        for k in range(150):
+            target = start + np.array([0.02 * np.sin(0.05 * k), 0.15 * np.sin(0.06 * k),
+                                       0.1 * np.sin(0.04 * k)])
+            m = sim.cycle(CartesianCommand(position=target, quaternion_xyzw=np.array([0.0, 0, 0, 1])),
+                          render=False)
+            path.append(m.joint_positions.copy())
+        sim.request_monitor_mode()
+        return start_state, np.array(path)
+
+    config = realistic_config(seed=2, camera_enabled=False)
+    straight = BallInCupSim(config)
+    swing(straight, 0)
+    swing(straight, 1)
+    assert np.max(np.abs(straight.data.qpos[straight.index.arm_qpos] - straight._start_q)) > 1e-2  # far off
+    (q, v), path = swing(straight, 2)
+    (q_resumed, v_resumed), path_resumed = swing(BallInCupSim(config), 2)
+    np.testing.assert_array_equal(q, q_resumed)
+    np.testing.assert_array_equal(v, v_resumed)
+    np.testing.assert_array_equal(path, path_resumed)
+    arm = straight.index.arm_qpos
+    assert np.max(np.abs(q[arm] - straight._start_q)) < 1e-4  # q0 + the repeatability's offset only
+    assert not np.any(v[straight.index.arm_dof])  # at rest
+
+
 def test_the_start_pose_is_reached_within_the_repeatability_drawn_for_the_rollout():
     repeatability = 5e-4
     ideal = BallInCupSim(SimConfig(seed=4))

@@ -15,6 +15,10 @@ from bic_ros.learning.inprocess import InProcessExecutor
 from bic_ros.learning.journal import JournalWriter, read_records
 from bic_ros.learning.session import LearningSession, LocalSearch, SessionSettings
 from bic_ros.learning.task import BallInCupTask
+from bic_ros.learning.trial import node_values
+from bic_ros.params import SCHEMAS
+from bic_ros.params.nodes import sim_config
+from bic_ros.params.profiles import load_profile
 from bic_ros.policy import BallInCupPolicy
 from bic_ros.power.search import PolicySearch, SearchSettings
 from bic_ros.power.trial import TrialProgress
@@ -119,6 +123,32 @@ def test_an_in_process_trial_runs_records_and_resumes_to_the_same_journal(tmp_pa
     for a, b in zip(records, split, strict=True):
         differs = {k for k in a if a[k] != b.get(k)}
         assert differs <= {"wall_time", "attempts"}, (a["type"], a["rollout_id"], differs)
+
+
+def test_a_realistic_trial_resumed_by_a_new_simulator_continues_as_the_uninterrupted_one(tmp_path):
+    """As a trial resumed in a new process: the realistic arm (friction, model error, elastic
+    joints) leaves the move to the start pose off q0, which once made every rollout depend on the
+    ones before it in the same simulator."""
+    values = node_values("fri_sim", load_profile("realistic", SCHEMAS)["fri_sim"],
+                         {"seed": 3, "camera_enabled": False})
+    def new_simulator():
+        return InProcessExecutor(sim_config(values))
+
+    build_session(tmp_path / "whole", new_simulator(), max_rollouts=4).run()
+    build_session(tmp_path / "split", new_simulator(), max_rollouts=2).run()
+    build_session(tmp_path / "split", new_simulator(), max_rollouts=4, resume=True).run()
+    records, split = (read_records(tmp_path / name / "rollouts.jsonl") for name in ("whole", "split"))
+    assert [r["type"] for r in records].count("rollout") == 4
+    clock = ("time", "crossing_time")  # the new simulator's clock started again at 0: only that differs
+    for a, b in zip(records, split, strict=True):
+        if a["type"] == "rollout":
+            truths = a.pop("ground_truth"), b.pop("ground_truth")
+            assert [{k: v for k, v in t.items() if k not in clock} for t in truths][0] == \
+                [{k: v for k, v in t.items() if k not in clock} for t in truths][1]
+            assert truths[0]["time"] - truths[0]["crossing_time"] == \
+                pytest.approx(truths[1]["time"] - truths[1]["crossing_time"], abs=1e-9)
+        differs = {k for k in a if a[k] != b.get(k)}
+        assert differs <= {"wall_time"}, (a["type"], a["rollout_id"], differs)
 
 
 def test_a_session_refuses_a_pre_flight_twin_of_another_cycle_than_the_robot(tmp_path):

@@ -47,8 +47,8 @@ def stamp_ns(time: float) -> int:
     rounded to the microsecond, far below the step and far above the drift.
     """
     return int(round(time * 1e6)) * 1000
-#: Largest joint deviation from ``q0`` (rad) at which :meth:`BallInCupSim.reset_ball` takes the arm
-#: as back at its start pose; :meth:`BallInCupSim.move_to_start` leaves it within microradians.
+#: Largest joint deviation from ``q0`` (rad) at which :meth:`BallInCupSim.reset_ball` takes an arm
+#: that was not just moved to the start pose as back at it (the ideal arm, after :meth:`reset`).
 START_POSE_TOLERANCE = 1e-3
 
 
@@ -410,6 +410,7 @@ class BallInCupSim:
         self.safety.reset()
         self._joint_reference = None
         self._moving_to_start = False
+        self._positioned_at_start = True
         self._time_exposures(0.0)
         self._mode = "execution"
         self._last_quaternion = np.array([0.0, 0.0, 0.0, 1.0])
@@ -424,8 +425,9 @@ class BallInCupSim:
         """Reset the scene: ball at rest on the taut string straight below the cup bottom; clears
         the ground truth and the KRC's peak statistics.
 
-        The resets are perfect (the ideal profile): with the arm back at its start pose (within
-        :data:`START_POSE_TOLERANCE` of ``q0``, as :meth:`move_to_start` leaves it) the whole
+        The resets are perfect (the ideal profile): with the arm back at its start pose (a
+        :meth:`move_to_start` completed and nothing moved the arm since, or within
+        :data:`START_POSE_TOLERANCE` of ``q0``) the whole
         physical state is made the one :meth:`reset` gives — the arm exactly at ``q0`` and at
         rest, the constraint solver's warm start cleared, the Kinect's exposures timed from now —
         so a rollout that follows depends on its commands alone, not on what ran before (a
@@ -445,7 +447,7 @@ class BallInCupSim:
         """:meth:`reset_ball`; ``rollout`` None (the start-up in :meth:`reset`) draws nothing."""
         cfg = self.config
         arm_q = self.data.qpos[self.index.arm_qpos]
-        if np.max(np.abs(arm_q - self._start_q)) <= START_POSE_TOLERANCE:
+        if self._positioned_at_start or np.max(np.abs(arm_q - self._start_q)) <= START_POSE_TOLERANCE:
             self._restore_start_state()
             if rollout is not None and cfg.start_pose_repeatability > 0:
                 self._offset_start_pose(scene_rng(self._seed, rollout, START_POSE))
@@ -503,9 +505,18 @@ class BallInCupSim:
         mujoco.mj_forward(self.model, d)
 
     def _settle_at_start(self) -> None:
-        """The end of :meth:`move_to_start`: the arm exactly at ``q0`` and at rest (the ideal
-        profile's repeatability is perfect; the motion leaves it within microradians)."""
+        """The end of :meth:`move_to_start`: the KRC's positioning at ``q0``.
+
+        The KRC ends a PTP motion at its target to within the LWR4+'s repeatability (±0.05 mm,
+        drawn per rollout by :meth:`reset_ball` as ``start_pose_repeatability``) and holds it. The
+        simulated joint PD of the motion has not the KRC's integral action: the ideal arm ends within
+        microradians (set exactly to ``q0`` at rest here), the realistic one within its friction band
+        and the controller model's gravity error, up to ~20 mrad off after a swing and sagging
+        while held. So the arm counts as positioned at the start pose until something moves it, and
+        :meth:`reset_ball` restores the start state then, as far off as the PD left it.
+        """
         d, idx = self.data, self.index
+        self._positioned_at_start = True
         if np.max(np.abs(d.qpos[idx.arm_qpos] - self._start_q)) <= START_POSE_TOLERANCE:
             d.qpos[idx.arm_qpos] = self._start_q
             d.qvel[idx.arm_dof] = 0.0
@@ -527,6 +538,8 @@ class BallInCupSim:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         self._mode = mode
+        if mode == "teaching":
+            self._positioned_at_start = False  # a compliant arm is the teacher's to move
         preset = self.config.teaching_stiffness if mode == "teaching" else \
             self.config.execution_stiffness
         self.set_stiffness(preset)
@@ -596,6 +609,7 @@ class BallInCupSim:
         t0 = self.time
         self._joint_reference = lambda t: reference(t - t0)
         self._moving_to_start = True
+        self._positioned_at_start = False
         self._motion_end = t0 + duration + 0.3
         if not wait:
             return None
@@ -630,6 +644,8 @@ class BallInCupSim:
             hand = np.asarray(hand_wrench, dtype=float)
             if hand.shape != (6,) or not np.isfinite(hand).all():
                 raise ValueError(f"hand_wrench must be 6 finite values, got {hand_wrench!r}")
+            if np.any(hand):
+                self._positioned_at_start = False  # a hand moves the arm off where the KRC put it
         was_command = self._fri.state is FriState.COMMAND
         apply = self._fri.on_cycle(command is not None, latency)
         if was_command and self._fri.state is FriState.MONITOR:
@@ -709,6 +725,7 @@ class BallInCupSim:
         return None
 
     def _set_target(self, c: CartesianCommand) -> None:
+        self._positioned_at_start = False
         target_q = _wxyz(np.asarray(c.quaternion_xyzw, dtype=float))
         target_q /= np.linalg.norm(target_q)
         if np.dot(target_q, self._target_quat) < 0:
@@ -869,6 +886,7 @@ class BallInCupSim:
         self._fri.request_monitor_mode()
         self._fri.event = f"safety stop: {self.safety.stop_reason}"
         self._moving_to_start = False
+        self._positioned_at_start = False
         q_stop = self.data.qpos[self.index.arm_qpos].copy()
         self._joint_reference = lambda t: (q_stop, None)
 

@@ -108,9 +108,12 @@ class TrajectoryStreamer:
             self._take_next()
 
     def _measurement(self, msg: PoseStamped):
-        if self.last_measurement is not None and \
-                stamp_ns(msg.header.stamp) <= stamp_ns(self.last_measurement.header.stamp):
-            return  # a cycle is answered once: a repeated or out-of-order sample is dropped
+        if self.last_measurement is not None:
+            stamp, last = stamp_ns(msg.header.stamp), stamp_ns(self.last_measurement.header.stamp)
+            if stamp < last or (stamp == last and self.streaming):
+                return  # a cycle is answered once: a repeated or out-of-order sample is dropped
+            # not streaming, a sample of the same cycle is newer news: the simulator's scene reset
+            # (/sim/reset_ball) moves the arm to its start state between two cycles
         self.last_measurement = msg
         if self.streaming:
             self._answer(msg)

@@ -38,6 +38,7 @@ import numpy as np
 
 from bic_ros.vision.camera import CameraIntrinsics
 from bic_ros.vision.detector import DetectorParams, EpisodeDetector, EpisodeResult, FrameResult, Outcome
+from bic_ros.vision.episode import EpisodeClock
 from bic_ros.vision.fusion import (CameraPose, FusedCrossing, FusionParams, View, ViewSample, ballistic_entry,
                                    downward_transition, first_downward_crossing, fuse_track)
 from bic_ros.vision.in_cup import InCupJudge
@@ -69,6 +70,7 @@ class FusedVisionEpisode:
         self.poses: dict[str, CameraPose] = {}
         self.judges = {name: InCupJudge(in_cup_frames) for name in self.names}
         self._samples: dict[str, list[ViewSample]] = {name: [] for name in self.names}
+        self.clock = EpisodeClock()  # one for both views: their time sync needs one origin
         self.episode = 0
         self.active = False
 
@@ -97,6 +99,7 @@ class FusedVisionEpisode:
         self.active = True
         for judge in self.judges.values():
             judge.reset()
+        self.clock.start()
 
     def update(self, name: str, rgb: np.ndarray, depth: np.ndarray, stamp: float, *,
                rgb_encoding: str = "rgb8", depth_encoding: str = "32FC1") -> FrameResult:
@@ -105,18 +108,19 @@ class FusedVisionEpisode:
         self._check_name(name)
         if name not in self.detectors:
             raise ValueError(f"view '{name}' has no camera intrinsics yet")
-        frame = self.detectors[name].update(rgb, depth, stamp, rgb_encoding=rgb_encoding,
+        frame = self.detectors[name].update(rgb, depth, self.clock.relative(stamp), rgb_encoding=rgb_encoding,
                                             depth_encoding=depth_encoding)
         detection = frame.detection
         self._samples[name].append(ViewSample(frame.stamp, detection.ball_centre, detection.rim_centre))
         self.judges[name].update(detection)
-        return frame
+        return self.clock.absolute_frame(frame)
 
     def finish(self) -> dict:
         """End the episode: ``{outcome, episode, distance_m, crossing_time_s, ball_in_cup, frames,
         ball_frames, reason, miss_x_m, miss_y_m, ball_position, rim_position, predicted}``;
         ``distance_m`` is ``miss_y_m`` (the thesis' plane-constrained reward reads it), the
-        positions are world metres at the crossing."""
+        positions are world metres at the crossing; the times in ``reason`` are seconds from the
+        episode's first frame (:class:`~bic_ros.vision.episode.EpisodeClock`)."""
         self.active = False
         results = {name: detector.finish() for name, detector in self.detectors.items()}
         outcome, reason, crossing = self._decide(results)
@@ -125,7 +129,7 @@ class FusedVisionEpisode:
         found = crossing is not None
         return {"outcome": outcome.name, "episode": self.episode,
                 "distance_m": crossing.miss[1] if found else None,
-                "crossing_time_s": crossing.stamp if found else None,
+                "crossing_time_s": self.clock.absolute(crossing.stamp) if found else None,
                 "ball_in_cup": outcome is Outcome.CROSSING and all(j.in_cup() for j in self.judges.values()),
                 "frames": frames[0], "ball_frames": frames[1], "reason": reason,
                 "miss_x_m": crossing.miss[0] if found else None,
